@@ -1,0 +1,92 @@
+"""The NICOS command a check belongs to, found on the call stack.
+
+NICOS asks a controller about one device at a time: ``maw(mtt, 60, stt, 60)`` calls
+``mtt.isAllowed(60)``, then ``stt.isAllowed(60)``, and starts both only when both said yes. Two
+targets that are safe alone can collide together, so the guard must see the whole command when
+it is asked about its first device. NICOS has no hook for that; the command is, however, in the
+local variables of the NICOS function that is executing it. :func:`current_command` walks the
+stack up to the outermost of these functions (identified by their code objects, not by name)
+and returns its (device, position) pairs:
+
+- ``nicos.commands.device._basemove(dev_pos_list, waithook, poshook)``: ``move``, ``maw``,
+  ``rmove``, ``rmaw`` (and ``drive``/``switch``, which are the same commands). Entries already
+  checked are taken from its ``movelist`` (their converted positions); relative moves go through
+  its ``poshook``.
+- ``nicos.core.scan.Scan.moveDevices(devices, positions)``: every step of every scan.
+- ``nicos.core.device.Moveable.start(pos)``: ``dev.start(pos)``, ``dev.maw(pos)``, ``dev(pos)``.
+
+The result is computed fresh for every check, from the live frame: nothing is remembered between
+commands. When this NICOS does not have these functions with these variables,
+:data:`UNSUPPORTED` says why, and the guard refuses every move.
+"""
+from __future__ import annotations
+
+import sys
+from typing import Any, List, Optional, Tuple
+
+from nicos.commands import device as _device_commands
+from nicos.core import Moveable
+from nicos.core.scan import Scan
+
+Entry = Tuple[Any, Any]  # (device, position as NICOS will start it)
+
+
+def _code(func: Any, needed: Tuple[str, ...]) -> Tuple[Optional[Any], str]:
+    code = getattr(func, "__code__", None)
+    if code is None:
+        return None, f"{func!r} has no code object"
+    missing = [v for v in needed if v not in code.co_varnames]
+    if missing:
+        return None, f"{code.co_name} has no local {', '.join(missing)}"
+    return code, ""
+
+
+_BASEMOVE, _why1 = _code(getattr(_device_commands, "_basemove", None), ("dev_pos_list", "poshook", "movelist"))
+_MOVEDEVICES, _why2 = _code(getattr(Scan, "moveDevices", None), ("devices", "positions"))
+_START, _why3 = _code(getattr(Moveable, "start", None), ("self", "pos"))
+#: Why this NICOS cannot be supported ("" when it can).
+UNSUPPORTED = "; ".join(w for w in (_why1, _why2, _why3) if w)
+
+
+def _outermost_frame():
+    frame, found = sys._getframe(1), None
+    while frame is not None:
+        if frame.f_code in (_BASEMOVE, _MOVEDEVICES, _START):
+            found = frame
+        frame = frame.f_back
+    return found
+
+
+def _basemove_entries(loc: dict) -> List[Entry]:
+    from nicos.commands.device import _devposlist  # the same expansion of the arguments NICOS uses
+
+    checked = {id(dev): pos for dev, pos in loc.get("movelist") or ()}
+    poshook = loc.get("poshook")
+    out: List[Entry] = []
+    for dev, pos in _devposlist(loc["dev_pos_list"], Moveable):
+        if id(dev) in checked:
+            out.append((dev, checked[id(dev)]))
+            continue
+        if poshook:
+            pos = poshook(dev, pos)
+        out.append((dev, dev.valuetype(pos)))
+    return out
+
+
+def current_command() -> Tuple[Optional[object], List[Entry]]:
+    """(frame, entries) of the outermost NICOS move command being executed, or (None, []).
+
+    The frame identifies the command while it runs (the guard keeps one verdict per command).
+    Raises what NICOS itself would raise for an entry it cannot start (bad value, busy device in
+    a relative move): that command will not start anything.
+    """
+    frame = _outermost_frame()
+    if frame is None:
+        return None, []
+    loc = frame.f_locals
+    if frame.f_code is _BASEMOVE:
+        return frame, _basemove_entries(loc)
+    if frame.f_code is _MOVEDEVICES:
+        return frame, [(dev, pos) for dev, pos in zip(loc["devices"], loc["positions"])]
+    dev = loc["self"]
+    return frame, [(dev, dev.valuetype(loc["pos"]))]

@@ -1,0 +1,246 @@
+"""Real NICOS for the tests: one plain ``nicos.core.sessions.Session`` per test process, setups
+written from the shipped ones, and TCP stand-ins for a slow or hung daemon.
+
+Needs NICOS (PyPI ``nicos`` 3.12.2, with ``<site-packages>/opt/nicos`` on PYTHONPATH; .ci/test-all
+installs it in a venv of its own). Without it the real-NICOS tests skip, unless
+TASGUARD_REQUIRE_NICOS=1 (as in CI), where they fail.
+"""
+import os
+import queue
+import re
+import shutil
+import socket
+import threading
+import time
+
+import pytest
+
+if os.environ.get("TASGUARD_REQUIRE_NICOS") == "1":
+    import nicos.core  # noqa: F401  (fail loudly when CI has no NICOS)
+else:
+    pytest.importorskip("nicos.core", reason="NICOS not installed (see .ci/test-all)")
+
+from nicos import session  # noqa: E402
+from nicos.core.sessions import Session  # noqa: E402
+
+import tasguard.nicos as tgn  # noqa: E402
+
+AXIS_DEVICES = ("mth", "mtt", "sth", "stt", "ath", "att")
+#: The embedded default instrument's pose, as the demo setup starts.
+POSE = {"mth": 45.0, "mtt": 90.0, "sth": 45.0, "stt": -90.0, "ath": 45.0, "att": 90.0}
+
+_started = False
+
+
+def start_session():
+    """The process' NICOS session (a plain Session in master mode), created once."""
+    global _started
+    if not _started:
+        session.__class__ = Session
+        session.__init__("tasguard-test")
+        session.setMode("master")
+        _started = True
+    return session
+
+
+def shipped_setups(tmp_dir, address, rpctimeout=2.0, extra_guard="", demo_replace=None):
+    """Copies the shipped setups into ``tmp_dir`` with the daemon ``address`` and ``rpctimeout``.
+    ``extra_guard``: more lines for the guard's device() call; ``demo_replace``: (old, new)
+    replacements in the demo setup."""
+    os.makedirs(tmp_dir, exist_ok=True)
+    text = open(os.path.join(tgn.SETUPS, "tasguard.py")).read()
+    text, n = re.subn(r"address = '[^']*',", f"address = {address!r},", text)
+    assert n == 1
+    text, n = re.subn(r"rpctimeout = [0-9.]+,", f"rpctimeout = {rpctimeout!r},{extra_guard}", text)
+    assert n == 1
+    with open(os.path.join(tmp_dir, "tasguard.py"), "w") as f:
+        f.write(text)
+    demo = open(os.path.join(tgn.SETUPS, "tasguard_demo.py")).read()
+    for old, new in demo_replace or ():
+        assert old in demo, old
+        demo = demo.replace(old, new)
+    with open(os.path.join(tmp_dir, "tasguard_demo.py"), "w") as f:
+        f.write(demo)
+    return tmp_dir
+
+
+def motors_setup(tmp_dir, name="motors", rename=None):
+    """The demo's six virtual motors without the guard (``rename``: {old: new} device names)."""
+    demo = open(os.path.join(tgn.SETUPS, "tasguard_demo.py")).read()
+    demo = demo.replace("includes = ['tasguard']", "")
+    for old, new in (rename or {}).items():
+        demo, n = re.subn(rf"^    {old} = motor\(", f"    {new} = motor(", demo, flags=re.M)
+        assert n == 1, old
+    write_setup(tmp_dir, name, demo)
+
+
+def guard_setup(tmp_dir, name, address, axes=AXIS_DEVICES, includes=("motors",), rpctimeout=2.0, params="",
+                extra=""):
+    """A setup with just the guard (``params``: more of its parameters, ``extra``: more devices)."""
+    write_setup(tmp_dir, name, f"""
+description = 'test: {name}'
+includes = {list(includes)!r}
+devices = dict(
+    tasguard = device('tasguard.nicos.TasGuard', axes = {list(axes)!r}, address = {address!r},
+                      rpctimeout = {rpctimeout!r}, {params}),
+    {extra}
+)
+""")
+
+
+def tas_setup_without_guard(tmp_dir, name="tas_only", includes=("motors",)):
+    """The shipped guard setup with the guard device taken out: the GuardedTAS is left alone."""
+    text = open(os.path.join(tgn.SETUPS, "tasguard.py")).read()
+    text, n = re.subn(r"\n    tasguard = device\(.*?\n    \),\n", "\n", text, flags=re.S)
+    assert n == 1
+    write_setup(tmp_dir, name, f"includes = {list(includes)!r}\n" + text)
+
+
+def write_setup(tmp_dir, name, text):
+    with open(os.path.join(tmp_dir, f"{name}.py"), "w") as f:
+        f.write(text)
+
+
+def load(setup_dir, name="tasguard_demo", instant=True):
+    """Unloads whatever is loaded and loads ``name`` from ``setup_dir``. ``instant``: the virtual
+    motors move at once (speed 0)."""
+    s = start_session()
+    if s.loaded_setups:
+        s.unloadSetup()
+    s.setSetupPath(setup_dir)
+    s.loadSetup(name)
+    if instant:
+        from nicos.devices.generic import VirtualMotor
+        for dev in list(s.devices.values()):
+            if type(dev) is VirtualMotor:
+                dev.speed = 0
+    return s
+
+
+def dev(name):
+    return session.getDevice(name)
+
+
+def positions(names=AXIS_DEVICES):
+    return {n: round(session.getDevice(n).read(0), 6) for n in names}
+
+
+def physical(name):
+    """The virtual motor's hardware position (VirtualMotor.curvalue), whatever its offset."""
+    return session.getDevice(name).curvalue
+
+
+def unload():
+    if _started and session.loaded_setups:
+        session.unloadSetup()
+
+
+# --- stand-ins for a daemon that does not answer in time ---------------------------------------
+class Proxy:
+    """TCP proxy to a daemon: ``delay_s`` holds every chunk from the client that long; ``hang``
+    swallows everything from the client (the daemon never hears the question)."""
+
+    def __init__(self, upstream, delay_s=0.0):
+        self.upstream = upstream
+        self.delay_s = delay_s
+        self.hang = False
+        self._sock = socket.socket()
+        self._sock.bind(("127.0.0.1", 0))
+        self._sock.listen(16)
+        self.address = f"127.0.0.1:{self._sock.getsockname()[1]}"
+        self._closed = False
+        self._conns = []
+        threading.Thread(target=self._accept, daemon=True).start()
+
+    def _accept(self):
+        while not self._closed:
+            try:
+                client, _ = self._sock.accept()
+            except OSError:
+                return
+            host, port = self.upstream.rsplit(":", 1)
+            server = socket.create_connection((host, int(port)))
+            for s in (client, server):
+                s.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            self._conns += [client, server]
+            threading.Thread(target=self._pump, args=(client, server, True), daemon=True).start()
+            threading.Thread(target=self._pump, args=(server, client, False), daemon=True).start()
+
+    def _pump(self, src, dst, delayed):
+        """Forwards src -> dst; from the client, each chunk ``delay_s`` after it arrived."""
+        outbox = queue.Queue()
+
+        def send():
+            while True:
+                due, data = outbox.get()
+                if data is None:
+                    break
+                time.sleep(max(0.0, due - time.monotonic()))
+                try:
+                    dst.sendall(data)
+                except OSError:
+                    break
+        sender = threading.Thread(target=send, daemon=True)
+        sender.start()
+        try:
+            while True:
+                data = src.recv(65536)
+                if not data:
+                    break
+                if delayed and self.hang:
+                    continue
+                outbox.put((time.monotonic() + (self.delay_s if delayed else 0.0), data))
+        except OSError:
+            pass
+        finally:
+            outbox.put((0.0, None))
+            sender.join(timeout=5)
+            for sock in (src, dst):
+                try:
+                    sock.shutdown(socket.SHUT_RDWR)
+                except OSError:
+                    pass
+
+    def close(self):
+        self._closed = True
+        self._sock.close()
+        for s in self._conns:
+            try:
+                s.close()
+            except OSError:
+                pass
+
+
+class HungListener:
+    """Accepts TCP connections and never answers: a daemon that hangs."""
+
+    def __init__(self):
+        self._sock = socket.socket()
+        self._sock.bind(("127.0.0.1", 0))
+        self._sock.listen(16)
+        self.address = f"127.0.0.1:{self._sock.getsockname()[1]}"
+        self._held = []
+        threading.Thread(target=self._accept, daemon=True).start()
+
+    def _accept(self):
+        while True:
+            try:
+                conn, _ = self._sock.accept()
+            except OSError:
+                return
+            self._held.append(conn)  # never read, never written
+
+    def close(self):
+        self._sock.close()
+        for c in self._held:
+            c.close()
+
+
+def closed_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return f"127.0.0.1:{s.getsockname()[1]}"
+
+
+def copy_tree(src, dst):
+    shutil.copytree(src, dst, dirs_exist_ok=True)

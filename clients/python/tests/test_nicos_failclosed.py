@@ -1,0 +1,116 @@
+"""tasguard.nicos in real NICOS when something is wrong: a guard that cannot be created, is missing
+or misconfigured, an alias axis, and a daemon that is down. Every case must end in refused moves
+with the reason, never in an axis that drives unchecked."""
+import pytest
+
+import nicos_harness as h
+from nicos.commands.device import maw
+from nicos.core import NicosError, status
+
+
+@pytest.fixture
+def setups(daemon, tmp_path):
+    d = h.shipped_setups(str(tmp_path), daemon.target)
+    h.motors_setup(d)
+    yield d
+    h.unload()
+
+
+def assert_refused(name, target, *fragments):
+    before = h.positions()
+    with pytest.raises(NicosError) as exc:
+        maw(h.dev(name), target)
+    for text in fragments:
+        assert text in str(exc.value), str(exc.value)
+    assert h.positions() == before, "refused, but something moved"
+    return str(exc.value)
+
+
+def test_guard_that_fails_to_create_leaves_every_axis_refusing(setups, daemon):
+    # a misspelled axis: NICOS cannot create the guard, logs "failed to create" and carries on
+    h.guard_setup(setups, "typo", daemon.target, axes=("mth", "mtt", "sth", "sst", "ath", "att"))
+    s = h.load(setups, "typo")
+    assert "tasguard" not in s.devices and "tasguard" in s.device_failures
+    for name in ("mth", "mtt", "sth", "ath", "att"):
+        assert_refused(name, h.POSE[name] - 1, "collision guard could not be created", "'sst'")
+    # without a TAS nothing names stt to the guard; the shipped setup's GuardedTAS does (below)
+
+
+def test_bad_axis_map_leaves_every_axis_refusing(setups, daemon):
+    h.guard_setup(setups, "badmap", daemon.target, params="axismap = {'b_stt': 'a7'}")
+    s = h.load(setups, "badmap")
+    assert "tasguard" not in s.devices
+    for name in h.AXIS_DEVICES:
+        assert_refused(name, h.POSE[name] - 1, "collision guard could not be created", "a7")
+
+
+def test_with_the_tas_every_axis_refuses_when_the_guard_is_missing(setups):
+    h.tas_setup_without_guard(setups)
+    s = h.load(setups, "tas_only")
+    assert "tasguard" not in s.configured_devices and "tas" in s.devices
+    for name in h.AXIS_DEVICES:
+        assert_refused(name, h.POSE[name] - 1, "collision guard 'tasguard' is not available",
+                       "not found in configuration")
+    assert_refused("tas", [1, 0, 0, 0], "collision guard 'tasguard' is not available")
+    assert_refused("mono", 1.2, "not available")
+
+
+def test_with_the_tas_a_misspelled_guard_axis_is_refused_too(setups, daemon):
+    h.tas_setup_without_guard(setups, includes=("motors", "typo"))
+    h.guard_setup(setups, "typo", daemon.target, axes=("mth", "mtt", "sth", "sst", "ath", "att"), includes=())
+    h.load(setups, "tas_only")
+    assert_refused("stt", -175, "collision guard 'tasguard' is not available", "could not be created")
+    assert_refused("stt", -60, "not available")
+
+
+@pytest.mark.parametrize("axes, params, why", [
+    (h.AXIS_DEVICES[:5], "", "no device for a6: attach all six axes"),
+    (h.AXIS_DEVICES, "axismap = {'mth': 'a1', 'mtt': 'a2'}", "sth: no tasguard axis, map it in axismap"),
+    (h.AXIS_DEVICES, "tokenfile = '/nonexistent/token'", "/nonexistent/token"),
+])
+def test_misconfigured_guard_refuses_every_move_with_the_reason(setups, daemon, axes, params, why):
+    h.guard_setup(setups, "odd", daemon.target, axes=axes, params=params)
+    s = h.load(setups, "odd")
+    assert "tasguard" in s.devices
+    st, text = h.dev("tasguard").status(0)
+    assert st == status.ERROR and why in text
+    for name in axes:
+        assert_refused(name, h.POSE[name] - 1, "collision guard misconfigured, every move", why)
+
+
+def test_alias_axis_is_guarded_and_followed_when_repointed(setups):
+    h.motors_setup(setups, "motors_alias", rename={"stt": "stt_m"})
+    h.write_setup(setups, "alias", """
+description = 'stt is an alias'
+includes = ['motors_alias', 'tasguard']
+devices = dict(
+    stt = device('nicos.devices.generic.DeviceAlias', alias = 'stt_m', devclass = 'nicos.core.device.Moveable'),
+    stt_b = device('nicos.devices.generic.VirtualMotor', unit = 'deg', abslimits = (-180, 180),
+                   curvalue = -90, speed = 0, precision = 0.001),
+)
+""")
+    h.load(setups, "alias")
+    assert_refused("stt", -175, "collision guard refuses stt -> -175 deg", "would touch")
+    maw(h.dev("stt"), -60)
+    assert h.physical("stt_m") == pytest.approx(-60)
+    h.dev("stt").alias = "stt_b"  # re-pointed at run time
+    assert_refused("stt", -175, "would touch")
+    assert h.physical("stt_b") == pytest.approx(-90)
+    maw(h.dev("stt"), -70)
+    assert h.physical("stt_b") == pytest.approx(-70) and h.physical("stt_m") == pytest.approx(-60)
+    maw(h.dev("stt_m"), -50)  # no longer an axis: not the guard's business
+
+
+def test_daemon_down_refuses_within_the_deadline(setups):
+    import time
+
+    down = h.closed_port()
+    d = h.shipped_setups(setups, down, rpctimeout=1.0)
+    h.load(d)
+    for name in ("stt", "mtt", "tas"):
+        t0 = time.monotonic()
+        target = [1, 0, 0, 0] if name == "tas" else h.POSE[name] - 1
+        assert_refused(name, target, "unreachable", down, "moves stay refused until the tasguard daemon answers")
+        assert time.monotonic() - t0 < 1.0 + 0.5
+    h.dev("stt").stop()
+    h.dev("tasguard").stop()

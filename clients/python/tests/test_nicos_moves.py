@@ -1,0 +1,161 @@
+"""tasguard.nicos in real NICOS (a plain Session, the shipped setups, VirtualMotors, a GuardedTAS)
+against the real daemon: which moves pass, which are refused, and that nothing moves when refused.
+
+Sketch of the default instrument (daemon's embedded file), seen from above: the monochromator at
+mtt = 90 sends the beam to the sample; the sample-analyser arm at stt = -90. stt -> -175 swings
+the analyser into the monochromator shielding; mtt -> 60 with stt -> 60 together fold the arms
+into each other, each alone is safe.
+"""
+import pytest
+
+import nicos_harness as h
+from nicos.commands.device import maw, move, rmaw
+from nicos.core import LimitError, NicosError
+
+
+@pytest.fixture(scope="module")
+def setups(daemon, tmp_path_factory):
+    return h.shipped_setups(str(tmp_path_factory.mktemp("setups")), daemon.target, rpctimeout=5.0)
+
+
+@pytest.fixture
+def demo(setups):
+    s = h.load(setups)
+    yield s
+    h.unload()
+
+
+def refused(excinfo):
+    return str(excinfo.value)
+
+
+def test_safe_moves_pass(demo):
+    maw(h.dev("stt"), -60)
+    assert h.positions(["stt"]) == {"stt": -60}
+    maw("mtt", 85, "stt", -70)  # names, as typed at the prompt
+    assert h.positions(["mtt", "stt"]) == {"mtt": 85, "stt": -70}
+    rmaw(h.dev("stt"), -5)
+    assert h.dev("stt").read(0) == pytest.approx(-75)
+
+
+def test_unsafe_move_is_refused_with_the_guards_reason_and_nothing_moves(demo):
+    before = h.positions()
+    with pytest.raises(LimitError) as exc:
+        maw(h.dev("stt"), -175)
+    why = refused(exc)
+    assert "moving to -175.000 deg is not allowed: collision guard refuses stt -> -175 deg: " in why
+    assert "would touch" in why  # the daemon's reason, passed on
+    assert h.positions() == before
+    with pytest.raises(LimitError):
+        h.dev("stt").start(-175)  # dev.start: the same check
+    with pytest.raises(LimitError):
+        h.dev("stt")(-175)
+    assert h.positions() == before
+
+
+def test_two_axes_that_collide_only_together_are_refused_as_one_command(demo):
+    stt, mtt = h.dev("stt"), h.dev("mtt")
+    assert stt.isAllowed(60) == (True, "") and mtt.isAllowed(60) == (True, "")  # each alone is fine
+    before = h.positions()
+    with pytest.raises(LimitError) as exc:
+        maw(mtt, 60, h.dev("ath"), 44, stt, 60)
+    why = refused(exc)
+    assert "mtt -> 60 deg" in why and "ath -> 44 deg" in why and "stt -> 60 deg" in why
+    assert "would touch" in why
+    assert h.positions() == before
+    with pytest.raises(LimitError):
+        move(mtt, 60, stt, 60)  # move (no wait): the same
+    assert h.positions() == before
+
+
+def test_guard_device_moves_and_refuses_as_a_whole(demo):
+    guard = h.dev("tasguard")
+    with pytest.raises(LimitError, match="would touch"):
+        maw(guard, {"mtt": 60, "stt": 60})
+    ok, why = guard.isAllowed({"mtt": 60, "stt": 60})
+    assert not ok and "would touch" in why
+    ok, why = guard.isAllowed({"phi": 1})
+    assert not ok and "phi: not an axis of tasguard" in why
+    maw(guard, {"stt": -60, "mtt": 89})
+    assert h.positions(["stt", "mtt"]) == {"stt": -60, "mtt": 89}
+
+
+def test_a_refused_move_leaves_no_state(demo):
+    stt = h.dev("stt")
+    with pytest.raises(LimitError):
+        maw(stt, -175, h.dev("mtt"), 60)
+    assert stt.isAllowed(60) == (True, "")  # mtt never moved; only stt is checked now
+    maw(stt, 60)
+    assert h.positions(["stt", "mtt"]) == {"stt": 60, "mtt": 90}
+    # and an approved command does not approve the next one
+    with pytest.raises(LimitError, match="would touch"):
+        maw(stt, -175)
+
+
+def test_tas_move_checks_all_six_angles_before_anything_starts(demo, daemon):
+    tas = h.dev("tas")
+    before = h.positions()
+    maw(tas, [1, 0, 0, 0])
+    after = h.positions()
+    assert tas.read(0) == pytest.approx([1, 0, 0, 0], abs=1e-4)
+    assert after["stt"] != before["stt"] and after["sth"] != before["sth"]
+    # a Q the sample arm cannot reach without hitting the monochromator shielding
+    with pytest.raises(LimitError) as exc:
+        maw(tas, [2.5, 0, 0, 0])
+    why = refused(exc)
+    assert "collision guard refuses" in why and "would touch" in why
+    for name in ("stt", "sth", "mtt", "mth", "att", "ath"):
+        assert f"{name} -> " in why  # one drive command with all six
+    assert h.positions() == after  # nothing started
+
+
+def test_tas_move_is_refused_when_a_crystal_axis_is_out_of_its_limits(demo):
+    # TAS.doIsAllowed checks only the two-theta axes; GuardedTAS checks mth/ath before any start
+    mth = h.dev("mth")
+    mth.userlimits = (44, 46)
+    before = h.positions()
+    with pytest.raises(LimitError, match=r"mth -> .*limits are \[44"):
+        maw(h.dev("tas"), [1, 0, 0, 5])  # E = 5 meV moves the monochromator, mth out of (44, 46)
+    assert h.positions() == before
+
+
+def test_monochromator_move_checks_both_of_its_axes_as_one(demo):
+    mono = h.dev("mono")
+    maw(mono, 1.2)  # mtt 102.6, mth 51.3
+    assert mono.read(0) == pytest.approx(1.2, abs=1e-4)
+    before = h.positions()
+    with pytest.raises(LimitError) as exc:
+        maw(mono, 5.392)  # mtt -> 20 swings the analyser shielding into the south wall
+    why = refused(exc)
+    assert "mth -> 10" in why and "mtt -> 20" in why and "would touch" in why
+    assert h.positions() == before
+
+
+def test_offset_adjusted_axis_is_checked_at_its_physical_angle(demo):
+    stt = h.dev("stt")
+    stt.offset = -40  # as adjust(stt, ...) would: the user value is physical - offset
+    assert stt.read(0) == pytest.approx(-50) and h.physical("stt") == pytest.approx(-90)
+    # user -50 -> -100 is physical -90 -> -140: the arm hits the shielding
+    with pytest.raises(LimitError, match="would touch"):
+        maw(stt, -100)
+    assert h.physical("stt") == pytest.approx(-90)
+    maw(stt, -20)  # physical -60: safe
+    assert h.physical("stt") == pytest.approx(-60)
+    stt.offset = 0
+    maw(stt, -100)  # physical -100, with no offset: safe
+    assert h.physical("stt") == pytest.approx(-100)
+
+
+def test_planned_path_driven_through_the_guard(demo, client):
+    import tasguard.integrations.nicos as tin
+
+    stt = h.dev("stt")
+    stt.offset = 10  # the path is physical; the guard converts it to user values
+    start = {a: h.physical(n) for n, a in tin.TAS_MOTORS.items()}
+    plan = client.plan_path(start, {**start, "a2": 60, "a4": 60})
+    assert plan.found and not plan.direct
+    n = tin.run_path(plan, maw, guard=h.dev("tasguard"))
+    assert n >= 2
+    assert h.physical("stt") == pytest.approx(60, abs=1e-6) and h.physical("mtt") == pytest.approx(60, abs=1e-6)
+    with pytest.raises(NicosError):
+        maw(stt, -175 - 10)  # still guarded afterwards
