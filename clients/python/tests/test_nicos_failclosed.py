@@ -111,6 +111,40 @@ def test_daemon_down_refuses_within_the_deadline(setups):
         t0 = time.monotonic()
         target = [1, 0, 0, 0] if name == "tas" else h.POSE[name] - 1
         assert_refused(name, target, "unreachable", down, "moves stay refused until the tasguard daemon answers")
-        assert time.monotonic() - t0 < 1.0 + 0.5
+        assert time.monotonic() - t0 < 0.5  # a refused connection is final: no retries, no backoff
     h.dev("stt").stop()
     h.dev("tasguard").stop()
+
+
+def test_moves_are_checked_again_when_the_daemon_comes_back(setups, tmp_path):
+    import subprocess
+    import time
+
+    import conftest
+    import tasguard
+
+    port = conftest.free_port()
+    addr = f"127.0.0.1:{port}"
+    h.load(h.shipped_setups(setups, addr, rpctimeout=1.0))
+    end = time.monotonic() + 4  # down for a while (gRPC backs off between connection attempts)
+    while time.monotonic() < end:
+        assert_refused("stt", -60, "unreachable")
+        time.sleep(0.2)
+    proc = subprocess.Popen([conftest.BIN, "serve", "--listen", addr, "--data-dir", str(tmp_path / "data")],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        with tasguard.GuardClient(addr, timeout_s=2) as c:
+            c.wait_serving(timeout_s=60)
+        t0 = time.monotonic()
+        while True:
+            try:
+                maw(h.dev("stt"), -60)
+                break
+            except NicosError as err:
+                assert "unreachable" in str(err)
+                assert time.monotonic() - t0 < 1.0 + 2.0, "still refused long after the daemon came back"
+                time.sleep(0.05)
+        assert h.physical("stt") == pytest.approx(-60)
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)

@@ -159,3 +159,56 @@ def test_planned_path_driven_through_the_guard(demo, client):
     assert h.physical("stt") == pytest.approx(60, abs=1e-6) and h.physical("mtt") == pytest.approx(60, abs=1e-6)
     with pytest.raises(NicosError):
         maw(stt, -175 - 10)  # still guarded afterwards
+
+
+def test_scan_of_two_axes_checks_each_point_as_one_move(setups, tmp_path):
+    from nicos.commands.scan import scan
+
+    h.write_setup(setups, "exp", f"""
+description = 'the demo with an experiment, for scans'
+includes = ['tasguard_demo']
+sysconfig = dict(experiment = 'Exp', datasinks = [])
+devices = dict(
+    Sample = device('nicos.devices.sample.Sample'),
+    Exp = device('nicos.devices.experiment.Experiment', dataroot = {str(tmp_path)!r}, sample = 'Sample',
+                 sendmail = False, serviceexp = 'service', elog = False),
+)
+""")
+    h.load(setups, "exp")
+    try:
+        seen = []
+        mtt, stt = h.dev("mtt"), h.dev("stt")
+        orig = type(stt).doStart
+        type(stt).doStart = lambda self, pos: (seen.append((str(self), pos)), orig(self, pos))[1]
+        try:
+            # points 2..4 fold the arms into each other; NICOS skips refused points
+            scan([mtt, stt], [90, -90], [-10, 50], 4)
+        finally:
+            type(stt).doStart = orig
+        assert sorted(seen) == [("mtt", 90.0)] * 2 + [("stt", -90.0)] * 2  # to the start, point 1; no more
+        assert h.positions(["mtt", "stt"]) == {"mtt": 90, "stt": -90}
+    finally:
+        h.unload()
+
+
+def test_one_rpc_per_command(demo):
+    guard = h.dev("tasguard")
+    real = guard._checker.client
+    calls = []
+
+    class Counting:  # the real client, counted
+        def validate_move(self, *a, **kw):
+            calls.append(a)
+            return real.validate_move(*a, **kw)
+
+    guard._checker.client = Counting()
+    try:
+        maw(h.dev("tas"), [1, 0, 0, 0])
+        assert len(calls) == 1 and len(calls[0][1]) == 6  # all six targets at once
+        with pytest.raises(LimitError):
+            maw(h.dev("mtt"), 60, h.dev("ath"), 44, h.dev("stt"), 60)
+        assert len(calls) == 2
+        maw(h.dev("stt"), -60)
+        assert len(calls) == 3 and calls[-1][1] == {"a4": -60.0}
+    finally:
+        guard._checker.client = real
