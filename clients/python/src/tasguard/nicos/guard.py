@@ -188,7 +188,7 @@ class TasGuard(IsController, Moveable):
         """With an alias among the axes, the guard is a controller of every moveable device, so
         that it is asked when an alias has been pointed at a device since the last check. For a
         device that is not (or not any more) an axis it answers yes."""
-        if not self._aliased:
+        if not self._aliased or self._error:
             return
         for dev in list(session.devices.values()):
             if not isinstance(dev, DeviceAlias) and isinstance(dev, Moveable) and dev is not self:
@@ -291,7 +291,8 @@ class TasGuard(IsController, Moveable):
     def moveApproved(self, start: Dict[str, float], target: Dict[str, float]) -> None:
         """Called once per approved command, just before NICOS starts its axes: ``start`` has all
         six axes, ``target`` the moving ones (axis -> physical deg). The place to begin watching
-        the motion (the axes' own status says when it ends). Must not raise or block."""
+        the motion (the axes' own status says when it ends; a command whose other devices are
+        then refused, e.g. by their limits, starts nothing). Must not raise or block."""
 
     # --- what NICOS calls -----------------------------------------------------------------------
     def isAdevTargetAllowed(self, adev, adevtarget):
@@ -309,7 +310,7 @@ class TasGuard(IsController, Moveable):
         try:
             self._follow_aliases()
             self._watch_alias_targets()
-            frame, goals = self._command()
+            axis = None
             if adev is not None:
                 axis = self.axis_of(adev)
                 if axis is None and self._aliased:
@@ -317,6 +318,8 @@ class TasGuard(IsController, Moveable):
                 if axis is None:
                     return False, f"collision guard {self}: {adev} is not one of its axes " \
                                   f"({', '.join(str(d) for d in self._axes.values())})"
+            frame, goals = self._command()
+            if axis is not None:
                 mine = goals.get(axis)
                 if mine is None or abs(mine[1] - float(adevtarget)) > _SAME_DEG:
                     goals[axis] = (str(self._axes[axis]), float(adevtarget))
