@@ -244,3 +244,26 @@ def closed_port():
 
 def copy_tree(src, dst):
     shutil.copytree(src, dst, dirs_exist_ok=True)
+
+
+# --- a motor class with the other offset convention (value = hardware + offset) -----------------
+def _reversed_offset_motor():
+    from nicos.devices.generic import VirtualMotor
+
+    class ReversedOffsetMotor(VirtualMotor):
+        """A real NICOS VirtualMotor, but its value is hardware + offset, as some facility motor
+        classes have it (so it overrides doAdjust). Instant moves only (speed 0)."""
+
+        def doRead(self, maxage=0):
+            return self.curvalue + self.offset
+
+        def doStart(self, target):
+            VirtualMotor.doStart(self, float(target) - 2 * self.offset)  # hardware = target - offset
+
+        def doAdjust(self, oldvalue, newvalue):
+            self.offset -= oldvalue - newvalue
+
+    return ReversedOffsetMotor
+
+
+ReversedOffsetMotor = _reversed_offset_motor()

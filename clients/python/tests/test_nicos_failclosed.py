@@ -16,13 +16,13 @@ def setups(daemon, tmp_path):
     h.unload()
 
 
-def assert_refused(name, target, *fragments):
-    before = h.positions()
+def assert_refused(name, target, *fragments, watch=h.AXIS_DEVICES):
+    before = h.positions(watch)
     with pytest.raises(NicosError) as exc:
         maw(h.dev(name), target)
     for text in fragments:
         assert text in str(exc.value), str(exc.value)
-    assert h.positions() == before, "refused, but something moved"
+    assert h.positions(watch) == before, "refused, but something moved"
     return str(exc.value)
 
 
@@ -65,6 +65,8 @@ def test_with_the_tas_a_misspelled_guard_axis_is_refused_too(setups, daemon):
 
 @pytest.mark.parametrize("axes, params, why", [
     (h.AXIS_DEVICES[:5], "", "no device for a6: attach all six axes"),
+    (h.AXIS_DEVICES, "axismap = dict(mth='a1', mtt='a1', sth='a3', stt='a4', ath='a5', att='a6')",
+     "'mth' and 'mtt' are both mapped to a1"),
     (h.AXIS_DEVICES, "axismap = {'mth': 'a1', 'mtt': 'a2'}", "sth: no tasguard axis, map it in axismap"),
     (h.AXIS_DEVICES, "tokenfile = '/nonexistent/token'", "/nonexistent/token"),
 ])
@@ -99,6 +101,8 @@ devices = dict(
     maw(h.dev("stt"), -70)
     assert h.physical("stt_b") == pytest.approx(-70) and h.physical("stt_m") == pytest.approx(-60)
     maw(h.dev("stt_m"), -50)  # no longer an axis: not the guard's business
+    maw(h.dev("tas"), [1, 0, 0, 0])  # the TAS drives the new target
+    assert h.physical("stt_b") == pytest.approx(h.dev("stt").read(0)) and h.physical("stt_m") == pytest.approx(-50)
 
 
 def test_daemon_down_refuses_within_the_deadline(setups):
@@ -148,3 +152,30 @@ def test_moves_are_checked_again_when_the_daemon_comes_back(setups, tmp_path):
     finally:
         proc.terminate()
         proc.wait(timeout=30)
+
+
+def test_offset_with_the_other_sign_convention_must_be_declared(setups, daemon):
+    h.motors_setup(setups, "motors_rev", rename={"stt": "stt_plain"})
+    rev = """
+    stt = device('nicos_harness.ReversedOffsetMotor', unit = 'deg', abslimits = (-180, 180), curvalue = -90,
+                 speed = 0, precision = 0.001, offset = 40),"""
+    h.guard_setup(setups, "rev", daemon.target, includes=("motors_rev",), extra=rev)
+    h.load(setups, "rev")
+    assert h.dev("stt").read(0) == pytest.approx(-50)  # hardware -90 + offset 40
+    assert_refused("stt", -60, "stt (ReversedOffsetMotor) has its own offset convention", "offsetsigns")
+    h.guard_setup(setups, "rev", daemon.target, includes=("motors_rev",), extra=rev,
+                  params="offsetsigns = {'stt': -1}")
+    h.load(setups, "rev")
+    assert_refused("stt", -100, "would touch")  # hardware -90 -> -140
+    maw(h.dev("stt"), -20)  # hardware -60
+    assert h.physical("stt") == pytest.approx(-60)
+
+
+def test_alias_to_nothing_refuses(setups, daemon):
+    h.motors_setup(setups, "motors_noalias", rename={"stt": "stt_m"})
+    h.guard_setup(setups, "noalias", daemon.target, includes=("motors_noalias",), extra="""
+    stt = device('nicos.devices.generic.DeviceAlias', alias = '', devclass = 'nicos.core.device.Moveable'),""")
+    h.load(setups, "noalias")
+    for name in ("mtt", "sth", "stt_m"):  # stt_m: any device might be the lost axis
+        assert_refused(name, h.POSE.get(name, -90) - 1, "collision guard misconfigured", "alias stt points to no device",
+                       watch=("mth", "mtt", "sth", "stt_m", "ath", "att"))

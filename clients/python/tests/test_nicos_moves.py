@@ -144,6 +144,15 @@ def test_offset_adjusted_axis_is_checked_at_its_physical_angle(demo):
     stt.offset = 0
     maw(stt, -100)  # physical -100, with no offset: safe
     assert h.physical("stt") == pytest.approx(-100)
+    # a TAS move too: Q = 2.2 drives stt to -112.4 (user); with offset -40 that is physical -152.4
+    maw(stt, -90)
+    stt.offset = -40
+    with pytest.raises(LimitError, match="would touch"):
+        maw(h.dev("tas"), [2.2, 0, 0, 0])
+    assert h.physical("stt") == pytest.approx(-90)
+    stt.offset = 0
+    maw(h.dev("tas"), [2.2, 0, 0, 0])
+    assert h.physical("stt") == pytest.approx(-112.4, abs=0.1)
 
 
 def test_planned_path_driven_through_the_guard(demo, client):

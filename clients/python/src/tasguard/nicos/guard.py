@@ -72,6 +72,7 @@ class TasGuard(IsController, Moveable):
     _checker: Optional[MoveChecker] = None
     _creation_failed = False
     _aliased = False
+    _lost_alias = False
 
     # --- creation ---------------------------------------------------------------------------
     def init(self):
@@ -123,6 +124,7 @@ class TasGuard(IsController, Moveable):
                 real._controllers.add(self._name)  # NICOS asks the device that moves, not the alias
             except ax.AxisError as err:
                 errors.append(str(err))
+                self._lost_alias = True  # some device may be this axis: watch them all (below)
                 continue
             if axis is None:
                 errors.append(f"{name}: no tasguard axis, map it in axismap (device name -> a1..a6)")
@@ -187,8 +189,9 @@ class TasGuard(IsController, Moveable):
     def _watch_alias_targets(self) -> None:
         """With an alias among the axes, the guard is a controller of every moveable device, so
         that it is asked when an alias has been pointed at a device since the last check. For a
-        device that is not (or not any more) an axis it answers yes."""
-        if not self._aliased or self._error:
+        device that is not (or not any more) an axis it answers yes. A guard with an alias that
+        points to no device does not know which device that axis is, and refuses them all."""
+        if not self._aliased or (self._error and not self._lost_alias):
             return
         for dev in list(session.devices.values()):
             if not isinstance(dev, DeviceAlias) and isinstance(dev, Moveable) and dev is not self:
