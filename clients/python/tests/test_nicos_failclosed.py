@@ -31,9 +31,20 @@ def test_guard_that_fails_to_create_leaves_every_axis_refusing(setups, daemon):
     h.guard_setup(setups, "typo", daemon.target, axes=("mth", "mtt", "sth", "sst", "ath", "att"))
     s = h.load(setups, "typo")
     assert "tasguard" not in s.devices and "tasguard" in s.device_failures
-    for name in ("mth", "mtt", "sth", "ath", "att"):
+    for name in h.AXIS_DEVICES:  # stt too: the guard knows the default names
         assert_refused(name, h.POSE[name] - 1, "collision guard could not be created", "'sst'")
-    # without a TAS nothing names stt to the guard; the shipped setup's GuardedTAS does (below)
+
+
+def test_axis_misspelled_in_axes_but_not_in_axismap_is_refused(setups, daemon):
+    names = {"mth": "m1", "mtt": "m2", "sth": "s1", "stt": "s2", "ath": "x1", "att": "x2"}
+    h.motors_setup(setups, "renamed", rename=names)
+    amap = {new: tn_axis for new, tn_axis in zip(names.values(), ("a1", "a2", "a3", "a4", "a5", "a6"))}
+    h.guard_setup(setups, "typo2", daemon.target, axes=("m1", "m2", "s1", "s2_typo", "x1", "x2"),
+                  includes=("renamed",), params=f"axismap = {amap!r}")
+    h.load(setups, "typo2")
+    watch = tuple(names.values())
+    for name in watch:
+        assert_refused(name, -1, "collision guard could not be created", "'s2_typo'", watch=watch)
 
 
 def test_bad_axis_map_leaves_every_axis_refusing(setups, daemon):
@@ -57,7 +68,10 @@ def test_with_the_tas_every_axis_refuses_when_the_guard_is_missing(setups):
 
 def test_with_the_tas_a_misspelled_guard_axis_is_refused_too(setups, daemon):
     h.tas_setup_without_guard(setups, includes=("motors", "typo"))
-    h.guard_setup(setups, "typo", daemon.target, axes=("mth", "mtt", "sth", "sst", "ath", "att"), includes=())
+    # misspelled consistently (axes and axismap): only the TAS still names stt
+    typo = ("mth", "mtt", "sth", "sst", "ath", "att")
+    h.guard_setup(setups, "typo", daemon.target, axes=typo, includes=(),
+                  params=f"axismap = {dict(zip(typo, ('a1', 'a2', 'a3', 'a4', 'a5', 'a6')))!r}")
     h.load(setups, "tas_only")
     assert_refused("stt", -175, "collision guard 'tasguard' is not available", "could not be created")
     assert_refused("stt", -60, "not available")
@@ -76,7 +90,7 @@ def test_misconfigured_guard_refuses_every_move_with_the_reason(setups, daemon, 
     assert "tasguard" in s.devices
     st, text = h.dev("tasguard").status(0)
     assert st == status.ERROR and why in text
-    for name in axes:
+    for name in h.AXIS_DEVICES:  # also att when it is missing from axes: a default name
         assert_refused(name, h.POSE[name] - 1, "collision guard misconfigured, every move", why)
 
 

@@ -90,8 +90,14 @@ class TasGuard(IsController, Moveable):
                                            f"({names}) fails until it is: {err}") from err
 
     def _configured_axes(self) -> List[Any]:
+        """Every existing device the configuration names as an axis: ``axes``, the keys of
+        ``axismap``, or without one the default names mth..att (so that a name misspelled in one
+        place is still known from the other), and what their aliases point to."""
+        amap = self._config.get("axismap")
+        names = list(self._config.get("axes") or ())
+        names += list(amap) if isinstance(amap, dict) and amap else list(TAS_MOTORS)
         found = []
-        for name in self._config.get("axes") or ():
+        for name in dict.fromkeys(names):
             try:
                 dev = session.getDevice(name, Moveable, source=self)
             except Exception:
@@ -153,6 +159,11 @@ class TasGuard(IsController, Moveable):
         names = ", ".join(str(d) for d in self._attached_axes)
         self._error = f"collision guard misconfigured, every move of {names} is refused: {'; '.join(errors)}" \
             if errors else ""
+        for dev in self._preresolved:  # broken: all it knows refuse; working: only its axes ask it
+            if self._error:
+                dev._controllers.add(self._name)
+            elif self.axis_of(dev) is None and not any(dev is d for d in self._attached_axes):
+                dev._controllers.discard(self._name)
         if self._error:
             self.log.error(self._error)
         self._aliased = any(isinstance(d, DeviceAlias) for d in self._attached_axes)
