@@ -267,3 +267,27 @@ def _reversed_offset_motor():
 
 
 ReversedOffsetMotor = _reversed_offset_motor()
+
+
+# --- a device that moves two axes with one move() in its doStart (as instrument code does) -------
+def _pair_mover():
+    from nicos.commands.device import move
+    from nicos.core import Attach, Moveable, Override, tupleof
+
+    class PairMover(Moveable):
+        """Moves its two attached axes together with NICOS's move() from its doStart."""
+        attached_devices = {"first": Attach("first axis", Moveable), "second": Attach("second axis", Moveable)}
+        parameter_overrides = {"unit": Override(mandatory=False, default="deg")}
+        valuetype = tupleof(float, float)
+        hardware_access = False
+
+        def doRead(self, maxage=0):
+            return (self._attached_first.read(maxage), self._attached_second.read(maxage))
+
+        def doStart(self, target):
+            move(self._attached_first, target[0], self._attached_second, target[1])
+
+    return PairMover
+
+
+PairMover = _pair_mover()

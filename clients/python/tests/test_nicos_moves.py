@@ -221,3 +221,32 @@ def test_one_rpc_per_command(demo):
         assert len(calls) == 3 and calls[-1][1] == {"a4": -60.0}
     finally:
         guard._checker.client = real
+
+
+def test_devices_that_move_several_axes_are_checked_as_one_command(setups):
+    h.write_setup(setups, "compound", """
+description = 'the demo with devices that move two axes each'
+includes = ['tasguard_demo']
+devices = dict(
+    arms = device('nicos.devices.generic.MultiSwitcher', moveables = ['mtt', 'stt'], precision = [0.01, 0.01],
+                  mapping = {'home': [90, -90], 'near': [89, -80], 'fold': [60, 60]}, unit = ''),
+    pair = device('nicos_harness.PairMover', first = 'mtt', second = 'stt'),
+)
+""")
+    h.load(setups, "compound")
+    try:
+        before = h.positions()
+        # a MultiSwitcher starts its moveables one after the other: mtt would be driving already
+        with pytest.raises(LimitError, match="mtt -> 60 deg, stt -> 60 deg.*would touch"):
+            maw(h.dev("arms"), "fold")
+        assert h.positions() == before
+        maw(h.dev("arms"), "near")
+        assert h.positions(["mtt", "stt"]) == {"mtt": 89, "stt": -80}
+        maw(h.dev("arms"), "home")
+        with pytest.raises(LimitError, match="would touch"):
+            maw(h.dev("pair"), (60, 60))  # its doStart calls move(mtt, 60, stt, 60)
+        assert h.positions() == before
+        maw(h.dev("pair"), (89, -80))
+        assert h.positions(["mtt", "stt"]) == {"mtt": 89, "stt": -80}
+    finally:
+        h.unload()

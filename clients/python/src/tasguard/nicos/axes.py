@@ -9,7 +9,8 @@
   ``physical = user + offset``. A class that overrides ``doAdjust`` has its own convention; its
   sign must be given (``offsetsigns``), or the guard refuses.
 - **TAS moves.** :func:`tas_targets` computes the six axis targets of a ``nicos.devices.tas.TAS``
-  position exactly as ``TAS.doStart`` and ``Monochromator.doStart`` will drive them.
+  position exactly as ``TAS.doStart`` and ``Monochromator.doStart`` will drive them; a
+  ``MultiSwitcher`` position is its mapping's tuple of targets.
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from typing import Any, Dict, Mapping, Optional
 from nicos.core import DeviceAlias
 from nicos.core.device import NoDevice
 from nicos.core.mixins import HasOffset
+from nicos.devices.generic.switcher import MultiSwitcher
 from nicos.devices.tas.mono import Monochromator, from_k, thetaangle, to_k
 from nicos.devices.tas.spectro import TAS
 
@@ -117,10 +119,13 @@ def tas_axes(tas: Any) -> Dict[str, Any]:
 
 def expand(dev: Any, pos: Any) -> Dict[Any, float]:
     """{device: user target} of the axes a move of ``dev`` to ``pos`` starts, for devices that
-    move TAS axes themselves (a TAS, a TAS monochromator); else {dev: pos}."""
+    move several axes themselves (a TAS, a TAS monochromator, a MultiSwitcher); else {dev: pos}."""
     real = resolve(dev)
     if isinstance(real, TAS):
         return tas_targets(real, pos)
     if isinstance(real, Monochromator):
         return mono_targets(real, pos)
+    if isinstance(real, MultiSwitcher):  # it starts its moveables one after the other
+        raw = real._mapTargetValue(pos)
+        return dict(zip(real._attached_moveables, raw))
     return {real: pos}

@@ -5,8 +5,8 @@ NICOS asks a controller about one device at a time: ``maw(mtt, 60, stt, 60)`` ca
 targets that are safe alone can collide together, so the guard must see the whole command when
 it is asked about its first device. NICOS has no hook for that; the command is, however, in the
 local variables of the NICOS function that is executing it. :func:`current_command` walks the
-stack up to the outermost of these functions (identified by their code objects, not by name)
-and returns its (device, position) pairs:
+stack through these functions (identified by their code objects, not by name) and returns their
+(device, position) pairs:
 
 - ``nicos.commands.device._basemove(dev_pos_list, waithook, poshook)``: ``move``, ``maw``,
   ``rmove``, ``rmaw`` (and ``drive``/``switch``, which are the same commands). Entries already
@@ -48,11 +48,12 @@ _START, _why3 = _code(getattr(Moveable, "start", None), ("self", "pos"))
 UNSUPPORTED = "; ".join(w for w in (_why1, _why2, _why3) if w)
 
 
-def _outermost_frame():
-    frame, found = sys._getframe(1), None
+def _command_frames() -> List[Any]:
+    """The frames of the recognised NICOS move functions on the stack, innermost first."""
+    frame, found = sys._getframe(1), []
     while frame is not None:
         if frame.f_code in (_BASEMOVE, _MOVEDEVICES, _START):
-            found = frame
+            found.append(frame)
         frame = frame.f_back
     return found
 
@@ -73,20 +74,30 @@ def _basemove_entries(loc: dict) -> List[Entry]:
     return out
 
 
-def current_command() -> Tuple[Optional[object], List[Entry]]:
-    """(frame, entries) of the outermost NICOS move command being executed, or (None, []).
-
-    The frame identifies the command while it runs (the guard keeps one verdict per command).
-    Raises what NICOS itself would raise for an entry it cannot start (bad value, busy device in
-    a relative move): that command will not start anything.
-    """
-    frame = _outermost_frame()
-    if frame is None:
-        return None, []
+def _entries(frame) -> List[Entry]:
     loc = frame.f_locals
     if frame.f_code is _BASEMOVE:
-        return frame, _basemove_entries(loc)
+        return _basemove_entries(loc)
     if frame.f_code is _MOVEDEVICES:
-        return frame, [(dev, pos) for dev, pos in zip(loc["devices"], loc["positions"])]
+        return [(dev, pos) for dev, pos in zip(loc["devices"], loc["positions"])]
     dev = loc["self"]
-    return frame, [(dev, dev.valuetype(loc["pos"]))]
+    return [(dev, dev.valuetype(loc["pos"]))]
+
+
+def current_command() -> Tuple[Optional[object], List[Entry]]:
+    """(frame, entries) of the NICOS move command being executed, or (None, []).
+
+    The frame is the outermost recognised one: it identifies the command while it runs (the guard
+    keeps one verdict per command). The entries are those of every recognised frame, outermost
+    first: ``maw(tas, q)`` and, inside ``TAS.doStart``, ``stt.start(x)``; a device whose
+    ``doStart`` calls ``move(a, x, b, y)`` adds a and b to its own command. Raises what NICOS
+    itself would raise for an entry it cannot start (a bad value, a busy device in a relative
+    move): that command will not start anything.
+    """
+    frames = _command_frames()
+    if not frames:
+        return None, []
+    entries: List[Entry] = []
+    for frame in reversed(frames):
+        entries += _entries(frame)
+    return frames[-1], entries
