@@ -232,8 +232,8 @@ class TasGuard(IsController, Moveable):
         return out
 
     def _pose(self) -> Tuple[Dict[str, float], Dict[str, Tuple[str, float]]]:
-        """Physical positions of all six axes (from the cache or the last read), and the axes
-        that are moving, with their targets."""
+        """Physical positions of all six axes (``read()``: from the cache where there is one), and
+        the axes that are moving, with their targets."""
         start, moving = {}, {}
         for axis, real in self._real.items():
             start[axis] = self.physical(axis, real.read())
