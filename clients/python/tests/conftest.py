@@ -23,7 +23,7 @@ def free_port():
 
 
 class Daemon:
-    def __init__(self, token=None):
+    def __init__(self, token=None, args=()):
         if not os.path.exists(BIN):
             pytest.skip(f"daemon binary not built: {BIN} (cargo build --bin tasguard)")
         self.port = free_port()
@@ -36,7 +36,7 @@ class Daemon:
             env["TASGUARD_TOKEN"] = token
         self.log = open(os.path.join(self.data_dir, "daemon.log"), "wb")
         self.proc = subprocess.Popen(
-            [BIN, "serve", "--listen", self.target, "--data-dir", self.data_dir],
+            [BIN, "serve", "--listen", self.target, "--data-dir", self.data_dir, *args],
             stdout=self.log, stderr=subprocess.STDOUT, env=env,
         )
         client = tasguard.GuardClient(self.target, timeout_s=2)
