@@ -125,3 +125,11 @@ def plot(path: str, client, settings, reachable_mask: np.ndarray, runs: Dict[str
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+    try:  # a 256-colour palette keeps the file small (Pillow comes with matplotlib)
+        from PIL import Image
+
+        with Image.open(path) as im:
+            small = im.convert("RGB").quantize(256)
+        small.save(path, optimize=True)
+    except ImportError:
+        pass
