@@ -204,11 +204,12 @@ class Proxy:
     def close(self):
         self._closed = True
         self._sock.close()
-        for s in self._conns:
-            try:
-                s.close()
-            except OSError:
-                pass
+        for s in self._conns:  # shutdown first: close() alone leaves a socket open under a blocked recv()
+            for step in (lambda: s.shutdown(socket.SHUT_RDWR), s.close):
+                try:
+                    step()
+                except OSError:
+                    pass
 
 
 class HungListener:
@@ -233,6 +234,10 @@ class HungListener:
     def close(self):
         self._sock.close()
         for c in self._held:
+            try:
+                c.shutdown(socket.SHUT_RDWR)
+            except OSError:
+                pass
             c.close()
 
 

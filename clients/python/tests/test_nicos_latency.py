@@ -98,3 +98,17 @@ def test_stop_is_never_blocked_while_a_check_hangs(proxy, tmp_path):
         assert stt.read(0) == pos  # it really stopped
     finally:
         h.unload()
+
+
+def test_daemon_slower_than_the_deadline_refuses_within_it(proxy, tmp_path):
+    h.load(h.shipped_setups(str(tmp_path), proxy.address, rpctimeout=RPCTIMEOUT))
+    try:
+        proxy.delay_s = RPCTIMEOUT + 0.5  # the answer would come, but too late
+        before = h.positions()
+        t0 = time.monotonic()
+        with pytest.raises(LimitError, match="did not answer in time"):
+            maw(h.dev("stt"), -60)
+        assert time.monotonic() - t0 < RPCTIMEOUT + SLACK
+        assert h.positions() == before
+    finally:
+        h.unload()
