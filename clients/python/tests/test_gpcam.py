@@ -86,9 +86,11 @@ def first_point(guard, near=(1.2, 2.5)):
     return CANDIDATES[i], dict(plan.waypoints[-1])
 
 
-def drive(guard, pose, ev):
+def drive(guard, pose, ev, versions):
     """Drives to an evaluated target the way EvaluateTargets timed it: the direct move when it is
-    safe directly, else the planned path (every segment re-checked). Returns the waypoints."""
+    safe directly, else the planned path (every segment re-checked). Returns the waypoints.
+    The planned time equals the evaluated one when both used the same road map (a rebuild after
+    an obstacle update may land between the two calls)."""
     if ev.safe_directly:
         v = guard.validate_move(pose, ev.target_angles)
         assert v.safe, f"the guard refused the direct move: {v.reason}"
@@ -98,7 +100,8 @@ def drive(guard, pose, ev):
     assert plan.found, f"the guard refused the proposal: {plan.reason}"
     segments = list(zip(plan.waypoints[:-1], plan.waypoints[1:]))
     assert all(v.safe for v in guard.validate_moves(segments)), "a planned segment is not safe"
-    assert plan.travel_time_s == pytest.approx(ev.path_travel_time_s, rel=1e-9, abs=1e-9)
+    if plan.versions.roadmap_version == versions.roadmap_version:
+        assert plan.travel_time_s == pytest.approx(ev.path_travel_time_s, rel=1e-9, abs=1e-9)
     return list(plan.waypoints)
 
 
@@ -110,7 +113,7 @@ def run_loop(guard, gp, cost, here, pose, steps, acquisition="variance"):
         prop = ask_reachable(gp, cost, CANDIDATES, position=here, acquisition_function=acquisition)
         assert prop.found
         proposals.append(prop)
-        here, pose = prop.x, dict(drive(guard, pose, prop.evaluation)[-1])
+        here, pose = prop.x, dict(drive(guard, pose, prop.evaluation, prop.versions)[-1])
         gp.tell(here.reshape(1, -1), signal(here), noise_variances=np.array([0.01]))
     return here, pose, proposals
 
