@@ -215,3 +215,32 @@ def test_example_runs_three_cases_and_writes_the_picture(mdaemon, tmp_path):
     assert out["guarded"]["refused_proposals"] == 0
     assert out["grid"]["refused_proposals"] > 0  # the grid crosses the unreachable hole; the guard skips it
     assert png.stat().st_size > 20_000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_space_maps_points_to_hkle_and_checks_its_bounds():
+    cut = HkleSpace([[0.0, 1.0], [-1.0, 1.0], [0.0, 8.0]], origin=(1, 0, 0), directions=((0, 1, 0), (0, 0, 1)))
+    assert cut.dim == 3
+    assert cut.hkle([0.5, -0.25, 3.0]) == {"h": 1.0, "k": 0.5, "l": -0.25, "energy_mev": 3.0}
+    full = HkleSpace.full([[0, 1], [0, 1], [0, 1], [0, 10]])
+    assert full.hkles([[0.1, 0.2, 0.3, 4.0]]) == [{"h": 0.1, "k": 0.2, "l": 0.3, "energy_mev": 4.0}]
+    grid = SPACE.grid((3, 2))
+    assert grid.tolist() == [[0.2, 0.5], [0.2, 4.5], [1.0, 0.5], [1.0, 4.5], [1.8, 0.5], [1.8, 4.5]]
+    assert all(isinstance(c, np.ndarray) and c.shape == (2,) for c in SPACE.candidates((3, 2)))
+    for bad in ([[0, 1]], [[0, 1], [2, 1]], [[0, np.nan], [0, 1]]):
+        with pytest.raises(ValueError, match="bounds"):
+            HkleSpace(bad)
+    with pytest.raises(ValueError, match="counts"):
+        SPACE.grid((3,))
+
+
+def test_ask_reachable_needs_the_cost_in_gpcam_and_a_position(guard):
+    cost = GuardCost(guard, SPACE)
+    other = new_gp([CANDIDATES[0]], signal(CANDIDATES[0]), None)
+    with pytest.raises(ValueError, match="cost_function"):
+        ask_reachable(other, cost, CANDIDATES, position=CANDIDATES[0])
+    gp = new_gp([CANDIDATES[0]], signal(CANDIDATES[0]), cost)
+    with pytest.raises(ValueError, match="position"):
+        ask_reachable(gp, cost, CANDIDATES, position=None)
+    with pytest.raises(ValueError, match="counting_time_s"):
+        GuardCost(guard, SPACE, counting_time_s=-1.0)
+    assert cost.calls == 0
