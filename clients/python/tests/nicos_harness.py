@@ -144,6 +144,7 @@ class Proxy:
         self.upstream = upstream
         self.delay_s = delay_s
         self.hang = False
+        self.swallowed = 0  # chunks from the client dropped while hanging
         self._sock = socket.socket()
         self._sock.bind(("127.0.0.1", 0))
         self._sock.listen(16)
@@ -188,6 +189,7 @@ class Proxy:
                 if not data:
                     break
                 if delayed and self.hang:
+                    self.swallowed += 1
                     continue
                 outbox.put((time.monotonic() + (self.delay_s if delayed else 0.0), data))
         except OSError:

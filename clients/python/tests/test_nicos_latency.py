@@ -81,7 +81,10 @@ def test_stop_is_never_blocked_while_a_check_hangs(proxy, tmp_path):
 
         worker = threading.Thread(target=other_move)
         worker.start()
-        time.sleep(0.2)  # the check is in flight now
+        deadline = time.monotonic() + 5
+        while proxy.swallowed == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert proxy.swallowed > 0 and worker.is_alive()  # the check is in flight now
         t0 = time.monotonic()
         stt.stop()
         h.dev("tasguard").stop()
