@@ -193,3 +193,20 @@ def test_alias_to_nothing_refuses(setups, daemon):
     for name in ("mtt", "sth", "stt_m"):  # stt_m: any device might be the lost axis
         assert_refused(name, h.POSE.get(name, -90) - 1, "collision guard misconfigured", "alias stt points to no device",
                        watch=("mth", "mtt", "sth", "stt_m", "ath", "att"))
+
+
+def test_tas_and_guard_that_disagree_about_an_axis_refuse(setups, daemon):
+    # the TAS drives stt_b as a4 (phi), the guard checks stt as a4: a TAS move would be checked wrongly
+    text = open(f"{setups}/tasguard.py").read().replace("phi = STT,", "phi = 'stt_b',")
+    h.write_setup(setups, "tasguard", text)
+    h.write_setup(setups, "disagree", """
+description = 'TAS and guard disagree'
+includes = ['tasguard_demo']
+devices = dict(
+    stt_b = device('nicos.devices.generic.VirtualMotor', unit = 'deg', abslimits = (-180, 180),
+                   curvalue = -90, speed = 0, precision = 0.001),
+)
+""")
+    h.load(setups, "disagree")
+    assert_refused("tas", [1, 0, 0, 0], "tas and tasguard disagree about the axes", "a4 is stt_b here but stt")
+    assert_refused("stt_b", -60, "disagree", watch=h.AXIS_DEVICES + ("stt_b",))
