@@ -16,7 +16,7 @@ from __future__ import annotations
 from typing import Any, Dict, Optional, Tuple
 
 from nicos import session
-from nicos.core import Param
+from nicos.core import LimitError, Param
 from nicos.core.mixins import IsController
 from nicos.devices.tas.spectro import TAS
 
@@ -94,7 +94,6 @@ class GuardedTAS(IsController, TAS):
     def doStart(self, target):
         guard, why = self._guard()
         if guard is None:  # only when the guard vanished between the check and the start
-            from nicos.core import LimitError
             raise LimitError(self, why)
         with guard.command([(self, target)]):
             TAS.doStart(self, target)
