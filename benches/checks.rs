@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use tasguard::collision::{check_motion, DriveCommand, Scratch, StateChecker};
-use tasguard::config::load_instrument;
+use tasguard::instrument_file::load_instrument;
 use tasguard::model::{Axis, PartialPose, Pose};
 
 fn checker() -> StateChecker {

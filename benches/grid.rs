@@ -18,7 +18,7 @@ use tasguard::model::Instrument;
 
 fn default_checker() -> StateChecker {
     StateChecker::new(Arc::new(
-        tasguard::config::load_instrument(None).expect("default instrument"),
+        tasguard::instrument_file::load_instrument(None).expect("default instrument"),
     ))
 }
 

@@ -12,7 +12,7 @@ use tasguard::planner::{plan, PlanRequest, PlannerMap};
 fn instruments() -> Vec<(&'static str, Arc<Instrument>)> {
     let mut v = vec![(
         "default",
-        Arc::new(tasguard::config::load_instrument(None).unwrap()),
+        Arc::new(tasguard::instrument_file::load_instrument(None).unwrap()),
     )];
     let dir = std::env::var("TASGUARD_REFERENCE_DIR")
         .map(PathBuf::from)

@@ -15,7 +15,8 @@ use tasguard::cspace::{Grid, PlaneSpec};
 use tasguard::roadmap;
 
 fn bench_roadmap(c: &mut Criterion) {
-    let inst = Arc::new(tasguard::config::load_instrument(None).expect("default instrument"));
+    let inst =
+        Arc::new(tasguard::instrument_file::load_instrument(None).expect("default instrument"));
     let checker = StateChecker::new(inst.clone());
     let mut group = c.benchmark_group("roadmap");
     group.sample_size(10);

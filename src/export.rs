@@ -94,7 +94,7 @@ mod tests {
 
     #[test]
     fn nicos_nomad_sics_and_csv() {
-        let inst = crate::config::load_instrument(None).unwrap();
+        let inst = crate::instrument_file::load_instrument(None).unwrap();
         let a = inst.current;
         let b = a
             .with(Axis::A4, -60.0)

@@ -1,30 +1,45 @@
 //! tasguard: a networked collision guard for neutron triple-axis spectrometers.
 //!
-//! Crate map (dependencies point down):
-//! - [`cli`]: the `tasguard` command line.
-//! - [`render`]: pictures of the configuration space and of the instrument (SVG, PNG).
-//! - [`export`]: waypoints as NICOS / NOMAD / SICS commands or CSV.
-//! - [`planner`]: safe paths: direct move, or road map + A* + shortcut, every segment verified.
-//! - [`roadmap`]: contours → segments → Voronoi → graph of maximal clearance.
-//! - [`cspace`]: the configuration plane sampled on a block-decided grid.
-//! - [`config`]: instrument files (TOML or TAS-Paths XML) with file/line/key errors.
-//! - [`collision`]: exact pose check and continuous sweep check of drive commands.
-//! - [`kinematics`]: (h, k, l, E) ↔ a1..a6 through the UB matrix.
-//! - [`import`]: the TAS-Paths `.taspaths` reader.
-//! - [`model`]: axes, frames, bodies, obstacles, checked pairs.
+//! # Layout
+//!
+//! Three layers; dependencies point down, never up (`tests/it/architecture.rs` checks it).
+//!
+//! **Core**: synchronous, pure, deterministic, `Send + Sync`. No tokio, tonic, prost,
+//! arc-swap or axum; rayon for data parallelism.
 //! - [`math`]: planar transforms and angle conventions.
+//! - [`model`]: axes, frames, bodies, obstacles, checked pairs; the `*Params` file format.
+//! - [`kinematics`]: (h, k, l, E) ↔ a1..a6 through the UB matrix.
+//! - [`collision`]: exact pose check and continuous sweep check of drive commands.
+//! - [`cspace`]: the configuration plane sampled on a block-decided grid.
+//! - [`roadmap`]: contours → segments → Voronoi → graph of maximal clearance.
+//! - [`planner`]: safe paths: direct move, or road map + A* + shortcut, every segment verified.
+//! - [`import`]: the TAS-Paths `.taspaths` reader.
+//! - [`instrument_file`]: instrument files (TOML or TAS-Paths XML) with file/line/key errors.
+//! - [`export`]: waypoints as NICOS / NOMAD / SICS commands or CSV.
+//! - [`render`]: pictures of the configuration space and of the instrument (SVG, PNG).
+//!
+//! **Application**: [`engine`], the only place with concurrency: the `Guard` with its
+//! snapshot store (`ArcSwap`), rebuild worker, durable obstacle store and event channel.
+//! A plain Rust API; it knows nothing of gRPC.
+//!
+//! **Edges**: how the world reaches the engine.
+//! - [`api`]: the only place that sees protobuf and `tonic::Status`: conversions, handlers,
+//!   the error → status mapping, auth.
+//! - [`server`]: sockets, TLS, health, reflection, systemd, graceful shutdown; its
+//!   [`server::metrics`] module is the Prometheus endpoint.
+//! - [`cli`]: the `tasguard` command line (one file per subcommand).
+//! - [`telemetry`]: logging.
 
 pub mod api;
 pub mod cli;
 pub mod collision;
-pub mod config;
 pub mod cspace;
 pub mod engine;
 pub mod export;
 pub mod import;
+pub mod instrument_file;
 pub mod kinematics;
 pub mod math;
-pub mod metrics;
 pub mod model;
 pub mod planner;
 pub mod render;

@@ -15,3 +15,13 @@ pub mod service;
 pub mod status;
 
 pub use service::Service;
+
+/// Where the handlers count their answers (verdicts and plan outcomes by name). The server's
+/// Prometheus metrics implement it; the api itself does not know about Prometheus, so the
+/// dependency points from the server down to the api and not back.
+pub trait Recorder: Send + Sync {
+    /// One verdict, by outcome name.
+    fn verdict(&self, outcome: &'static str);
+    /// One plan answer, by outcome name.
+    fn plan(&self, outcome: &'static str);
+}

@@ -23,7 +23,7 @@ const MAP_WAIT: Duration = Duration::from_secs(2);
 pub struct Service {
     pub guard: Arc<Guard>,
     pub auth: Auth,
-    pub metrics: Arc<crate::metrics::Metrics>,
+    pub metrics: Arc<dyn super::Recorder>,
 }
 
 /// The plan outcome as the wire reports it (out of limits is answered as no path).

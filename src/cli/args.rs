@@ -1,5 +1,9 @@
-//! Parsing of angle lists such as `a2=90,a4=-60` (axis names or motor names, degrees).
+//! Parsing of what the user types: angle lists such as `a2=90,a4=-60` (axis names or motor
+//! names, degrees), speeds, axis orders, number lists and the motion mode.
 
+use clap::ValueEnum;
+
+use crate::collision::MotionMode;
 use crate::model::{Axis, Instrument, PartialPose, Pose};
 
 /// A command-line input error: the field at fault and why (exit code 2).
@@ -107,11 +111,48 @@ pub fn parse_order(inst: &Instrument, text: &str) -> Result<Vec<Axis>, InputErro
         .collect()
 }
 
-/// The JSON object of a pose: `{"a1": .., ..., "a6": ..}` (motor degrees).
-pub fn pose_json(q: &Pose) -> serde_json::Value {
-    let mut m = serde_json::Map::new();
-    for a in Axis::ALL {
-        m.insert(a.name().into(), serde_json::json!(q.get(a)));
+/// `n` comma-separated finite numbers.
+pub fn numbers(field: &str, text: &str, n: usize) -> Result<Vec<f64>, InputError> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| {
+            InputError::new(
+                field,
+                format!("'{text}' is not {n} comma-separated numbers"),
+            )
+        })?;
+    if v.len() != n || v.iter().any(|x| !x.is_finite()) {
+        return Err(InputError::new(
+            field,
+            format!("expected {n} finite comma-separated numbers, got '{text}'"),
+        ));
     }
-    serde_json::Value::Object(m)
+    Ok(v)
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum ModeArg {
+    Simultaneous,
+    Sequential,
+    Linear,
+}
+
+impl ModeArg {
+    /// The motion mode; `order` (e.g. `a4,a2`) only matters for `sequential`.
+    pub fn motion_mode(
+        self,
+        inst: &Instrument,
+        order: Option<&str>,
+    ) -> Result<MotionMode, InputError> {
+        Ok(match self {
+            ModeArg::Simultaneous => MotionMode::Simultaneous,
+            ModeArg::Linear => MotionMode::Linear,
+            ModeArg::Sequential => MotionMode::Sequential(match order {
+                Some(o) => parse_order(inst, o)?,
+                None => Vec::new(),
+            }),
+        })
+    }
 }

@@ -18,8 +18,7 @@ use clap::{Args, ValueEnum};
 use serde_json::json;
 use tonic::transport::{Channel, Endpoint};
 
-use super::args::InputError;
-use super::commands::Failure;
+use super::output::Failure;
 use crate::api::pb::{self, guard_service_client::GuardServiceClient};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -67,10 +66,6 @@ pub struct LoadtestArgs {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
-}
-
-fn fail(field: &str, msg: impl Into<String>) -> Failure {
-    Failure::Input(InputError::new(field, msg))
 }
 
 /// SplitMix64: a seeded, reproducible stream for the request mix.
@@ -205,7 +200,7 @@ fn plan_name(o: i32) -> &'static str {
 }
 
 fn code(s: &tonic::Status) -> String {
-    crate::metrics::code_name(s.code()).to_string()
+    crate::server::metrics::code_name(s.code()).to_string()
 }
 
 /// One call; the outcome label on success.
@@ -376,13 +371,13 @@ fn quantile_ms(sorted: &[Duration], q: f64) -> f64 {
 
 pub fn run_loadtest(a: LoadtestArgs) -> Result<i32, Failure> {
     if !(a.duration.is_finite() && a.duration > 0.0) {
-        return Err(fail("duration", "must be > 0 seconds"));
+        return Err(Failure::input("duration", "must be > 0 seconds"));
     }
     if !(a.warmup.is_finite() && a.warmup >= 0.0) {
-        return Err(fail("warmup", "must be >= 0 seconds"));
+        return Err(Failure::input("warmup", "must be >= 0 seconds"));
     }
     if a.concurrency == 0 || a.concurrency > 4096 {
-        return Err(fail("concurrency", "must be 1..4096"));
+        return Err(Failure::input("concurrency", "must be 1..4096"));
     }
     let concurrency = if a.rpc == Rpc::Update {
         1
@@ -393,7 +388,7 @@ pub fn run_loadtest(a: LoadtestArgs) -> Result<i32, Failure> {
     let token = match &a.token_file {
         Some(f) => Some(
             std::fs::read_to_string(f)
-                .map_err(|e| fail("token_file", format!("{}: {e}", f.display())))?
+                .map_err(|e| Failure::input("token_file", format!("{}: {e}", f.display())))?
                 .trim()
                 .to_string(),
         ),
@@ -401,22 +396,22 @@ pub fn run_loadtest(a: LoadtestArgs) -> Result<i32, Failure> {
     };
     let uri = format!("http://{}", a.target);
     let endpoint = Endpoint::from_shared(uri)
-        .map_err(|e| fail("target", format!("'{}': {e}", a.target)))?
+        .map_err(|e| Failure::input("target", format!("'{}': {e}", a.target)))?
         .connect_timeout(Duration::from_secs(3))
         .timeout(Duration::from_secs(30));
     if let Some(r) = a.rate {
         if !(r.is_finite() && r > 0.0) {
-            return Err(fail("rate", "must be > 0 calls/s"));
+            return Err(Failure::input("rate", "must be > 0 calls/s"));
         }
     }
     if a.threads == 0 || a.threads > 256 {
-        return Err(fail("threads", "must be 1..256"));
+        return Err(Failure::input("threads", "must be 1..256"));
     }
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(a.threads)
         .enable_all()
         .build()
-        .map_err(|e| fail("loadtest", e.to_string()))?;
+        .map_err(|e| Failure::input("loadtest", e.to_string()))?;
     let (rpc, seed, warmup, duration, target, rate) = (
         a.rpc,
         a.seed,
@@ -429,7 +424,7 @@ pub fn run_loadtest(a: LoadtestArgs) -> Result<i32, Failure> {
         let mut channels = Vec::new();
         for _ in 0..connections {
             let ch = endpoint.connect().await.map_err(|e| {
-                fail(
+                Failure::input(
                     "target",
                     format!("tasguard daemon unreachable at {target}: {e}"),
                 )
@@ -447,7 +442,7 @@ pub fn run_loadtest(a: LoadtestArgs) -> Result<i32, Failure> {
             }
         }
         if keep.is_empty() {
-            return Err(fail(
+            return Err(Failure::input(
                 "target",
                 "every generated start pose collides on this instrument",
             ));
@@ -473,7 +468,10 @@ pub fn run_loadtest(a: LoadtestArgs) -> Result<i32, Failure> {
         }
         let mut all = Tally::default();
         for t in tasks {
-            all.merge(t.await.map_err(|e| fail("loadtest", e.to_string()))?);
+            all.merge(
+                t.await
+                    .map_err(|e| Failure::input("loadtest", e.to_string()))?,
+            );
         }
         let measured = until.min(Instant::now()) - measure_from.min(until);
         Ok::<_, Failure>((all, measured.as_secs_f64(), generated, dropped))

@@ -1,17 +1,14 @@
-//! `tasguard plan` and `tasguard cspace`.
-
-use std::path::PathBuf;
-use std::sync::Arc;
+//! `tasguard plan`: a safe path on the road map of maximal clearance, every segment verified.
 
 use clap::{Args, ValueEnum};
 use serde_json::json;
 
-use super::args::{full_pose, parse_angles, parse_speeds, pose_json, within_limits, InputError};
-use super::commands::{emit, load, Failure, ModeArg};
-use crate::collision::StateChecker;
+use super::args::{full_pose, parse_angles, parse_speeds, within_limits, InputError, ModeArg};
+use super::map::{build_map, MapArgs};
+use super::output::{emit, pose_json, Failure};
 use crate::export::{export, ExportFormat};
 use crate::model::{Axis, Instrument, Pose};
-use crate::planner::{plan, PlanOutcome, PlanRequest, PlannerMap, Strategy};
+use crate::planner::{plan, PlanOutcome, PlanRequest, Strategy};
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum StrategyArg {
@@ -25,19 +22,6 @@ pub enum ExportArg {
     Nomad,
     Sics,
     Csv,
-}
-
-/// Map resolution options shared by `plan` and `cspace`.
-#[derive(Args, Debug, Clone)]
-pub struct MapArgs {
-    #[arg(long)]
-    pub instrument: Option<PathBuf>,
-    /// Grid step, degrees (both axes); default: the instrument file's `[cspace]`.
-    #[arg(long)]
-    pub resolution: Option<f64>,
-    /// Grid step along y (a2 or a6), degrees; default: `--resolution`.
-    #[arg(long)]
-    pub resolution_y: Option<f64>,
 }
 
 #[derive(Args, Debug)]
@@ -73,109 +57,6 @@ pub struct PlanArgs {
     pub export: Option<ExportArg>,
     #[arg(long)]
     pub json: bool,
-}
-
-#[derive(Args, Debug)]
-pub struct CspaceArgs {
-    #[command(flatten)]
-    pub map: MapArgs,
-    /// Write an 8-bit PGM (0 free, 255 collision, 240 out of limits; row 0 = highest y).
-    #[arg(long)]
-    pub pgm: Option<PathBuf>,
-    /// Write a PNG picture (free, collision, out of limits, road map, optional path).
-    #[arg(long)]
-    pub png: Option<PathBuf>,
-    /// Write the same picture as SVG.
-    #[arg(long)]
-    pub svg: Option<PathBuf>,
-    /// Draw the planned path from this pose (motor degrees) ...
-    #[arg(long, allow_hyphen_values = true, requires = "path_to")]
-    pub path_from: Option<String>,
-    /// ... to this one.
-    #[arg(long, allow_hyphen_values = true, requires = "path_from")]
-    pub path_to: Option<String>,
-    #[arg(long)]
-    pub json: bool,
-}
-
-#[derive(Args, Debug)]
-pub struct RenderArgs {
-    #[arg(long)]
-    pub instrument: Option<PathBuf>,
-    /// Pose (motor degrees); unnamed axes: the instrument's current pose.
-    #[arg(long, allow_hyphen_values = true)]
-    pub at: String,
-    /// Output PNG (top view of the floor, metres).
-    #[arg(long)]
-    pub png: Option<PathBuf>,
-    #[arg(long)]
-    pub svg: Option<PathBuf>,
-}
-
-fn write(field: &str, path: &std::path::Path, bytes: &[u8]) -> Result<(), InputError> {
-    std::fs::write(path, bytes)
-        .map_err(|e| InputError::new(field, format!("cannot write {}: {e}", path.display())))
-}
-
-/// Writes an SVG picture and/or its PNG rendering.
-fn write_picture(
-    svg: &str,
-    svg_path: Option<&std::path::Path>,
-    png_path: Option<&std::path::Path>,
-) -> Result<(), InputError> {
-    if let Some(p) = svg_path {
-        write("svg", p, svg.as_bytes())?;
-    }
-    if let Some(p) = png_path {
-        write(
-            "png",
-            p,
-            &crate::render::svg_to_png(svg).map_err(|e| InputError::new("png", e))?,
-        )?;
-    }
-    Ok(())
-}
-
-pub fn run_render(a: RenderArgs) -> Result<i32, Failure> {
-    let inst = load(&a.instrument)?;
-    let q = full_pose(&inst, &parse_angles(&inst, "at", &a.at)?);
-    let checker = StateChecker::new(inst);
-    let svg = crate::render::top_view_svg(&checker, &q, (900, 900))
-        .map_err(|e| InputError::new("at", e))?;
-    write_picture(&svg, a.svg.as_deref(), a.png.as_deref())?;
-    Ok(if checker.check_pose(&q).collides {
-        1
-    } else {
-        0
-    })
-}
-
-fn checked_step(field: &str, v: f64) -> Result<f64, InputError> {
-    if v.is_finite() && (0.01..=10.0).contains(&v) {
-        Ok(v)
-    } else {
-        Err(InputError::new(
-            field,
-            format!("must be between 0.01 and 10 degrees, got {v}"),
-        ))
-    }
-}
-
-/// Builds the instrument, checker and map for `plan` / `cspace`.
-fn build_map(m: &MapArgs) -> Result<(Arc<Instrument>, StateChecker, PlannerMap), Failure> {
-    let inst = load(&m.instrument)?;
-    let c = &inst.params.cspace;
-    let dx = checked_step("resolution", m.resolution.unwrap_or(c.resolution_deg))?;
-    let dy = checked_step(
-        "resolution_y",
-        m.resolution_y
-            .or(m.resolution)
-            .unwrap_or(c.resolution_y_deg.unwrap_or(c.resolution_deg)),
-    )?;
-    let checker = StateChecker::new(inst.clone());
-    let map = PlannerMap::build(&checker, dx, dy)
-        .map_err(|e| InputError::new("instrument", format!("road map failed: {e}")))?;
-    Ok((inst, checker, map))
 }
 
 fn pose_from_hkle(inst: &Instrument, field: &str, text: &str) -> Result<Pose, InputError> {
@@ -280,54 +161,4 @@ pub fn run_plan(a: PlanArgs) -> Result<i32, Failure> {
     };
     emit(a.json, value, text);
     Ok(if p.is_some() { 0 } else { 1 })
-}
-
-pub fn run_cspace(a: CspaceArgs) -> Result<i32, Failure> {
-    let (inst, checker, map) = build_map(&a.map)?;
-    if let Some(path) = &a.pgm {
-        write("pgm", path, &crate::cspace::pgm::to_pgm(&map.grid))?;
-    }
-    let mut path_found = None;
-    if let (Some(f), Some(t)) = (&a.path_from, &a.path_to) {
-        let start = full_pose(&inst, &parse_angles(&inst, "path_from", f)?);
-        let goal = full_pose(&inst, &parse_angles(&inst, "path_to", t)?);
-        let out = plan(&checker, &map, &PlanRequest::new(start, goal));
-        if let PlanOutcome::OutOfLimits { field, message } = &out {
-            return Err(InputError::new(field.clone(), message.clone()).into());
-        }
-        path_found = Some(out);
-    }
-    if a.png.is_some() || a.svg.is_some() {
-        let wp = path_found
-            .as_ref()
-            .and_then(|o| o.found())
-            .map(|p| p.waypoints.as_slice());
-        let svg = crate::render::cspace_svg(&map, wp, (1000, 620))
-            .map_err(|e| InputError::new("svg", e))?;
-        write_picture(&svg, a.svg.as_deref(), a.png.as_deref())?;
-    }
-    let g = &map.grid;
-    let s = map.roadmap.stats();
-    use crate::cspace::Cell;
-    let value = json!({
-        "x_axis": g.spec.x_axis.name(), "y_axis": g.spec.y_axis.name(),
-        "x0_deg": g.spec.x0_deg, "dx_deg": g.spec.dx_deg, "nx": g.spec.nx,
-        "y0_deg": g.spec.y0_deg, "dy_deg": g.spec.dy_deg, "ny": g.spec.ny,
-        "cells": {"free": g.count(Cell::Free), "collision": g.count(Cell::Collision), "out_of_limits": g.count(Cell::OutOfLimits)},
-        "regions": map.roadmap.region_count(),
-        "path": path_found.as_ref().map(|o| json!({"found": o.found().is_some(), "reason": o.reason(),
-            "length_deg": o.found().map(|p| p.length_deg)})),
-        "contours": s.contours, "segments": s.segments, "voronoi_vertices": s.voronoi_vertices,
-        "voronoi_edges": s.voronoi_edges, "graph_nodes": s.graph_nodes, "graph_edges": s.graph_edges,
-        "timing_s": {"grid": map.grid_time_s, "contours": s.time_contour_s, "segments": s.time_segments_s,
-                     "voronoi": s.time_voronoi_s, "graph": s.time_graph_s, "roadmap_total": map.roadmap_time_s},
-    });
-    let text = format!(
-        "{} x {} grid ({} x {} deg): {} free, {} collision, {} out of limits; {} regions; road map {} nodes, {} edges; grid {:.3} s, road map {:.3} s",
-        g.spec.nx, g.spec.ny, g.spec.dx_deg, g.spec.dy_deg,
-        g.count(Cell::Free), g.count(Cell::Collision), g.count(Cell::OutOfLimits),
-        map.roadmap.region_count(), s.graph_nodes, s.graph_edges, map.grid_time_s, map.roadmap_time_s
-    );
-    emit(a.json, value, text);
-    Ok(0)
 }

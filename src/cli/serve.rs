@@ -5,8 +5,7 @@ use std::sync::Arc;
 
 use clap::Args;
 
-use super::args::InputError;
-use super::commands::Failure;
+use super::output::Failure;
 use crate::api::auth::Auth;
 use crate::engine::{Guard, GuardSettings};
 use crate::server::{self, ServeFile, ServeFlags};
@@ -39,19 +38,15 @@ pub struct ServeArgs {
     pub metrics_listen: Option<String>,
 }
 
-fn fail(field: &str, msg: impl Into<String>) -> Failure {
-    Failure::Input(InputError::new(field, msg))
-}
-
 pub fn run_serve(a: ServeArgs) -> Result<i32, Failure> {
     let env = |k: &str| std::env::var(k).ok();
     let file = match &a.config {
         Some(p) => {
             let text = std::fs::read_to_string(p)
-                .map_err(|e| fail("config", format!("{}: {e}", p.display())))?;
+                .map_err(|e| Failure::input("config", format!("{}: {e}", p.display())))?;
             let f: ServeFile = toml::from_str(&text).map_err(|e| {
                 let line = e.span().map(|s| text[..s.start].lines().count().max(1));
-                fail(
+                Failure::input(
                     "config",
                     format!("{}:{}: {}", p.display(), line.unwrap_or(0), e.message()),
                 )
@@ -74,16 +69,17 @@ pub fn run_serve(a: ServeArgs) -> Result<i32, Failure> {
         &env,
         &flags,
     )
-    .map_err(|e| fail("serve", e))?;
+    .map_err(|e| Failure::input("serve", e))?;
     let _log_flush = crate::telemetry::init_daemon(settings.log_format == "json");
-    let auth = Auth::new(server::token(&settings, &env).map_err(|e| fail("token_file", e))?);
-    server::check_exposure(&settings.listen, &auth).map_err(|e| fail("listen", e))?;
+    let auth =
+        Auth::new(server::token(&settings, &env).map_err(|e| Failure::input("token_file", e))?);
+    server::check_exposure(&settings.listen, &auth).map_err(|e| Failure::input("listen", e))?;
     let (params, _) = match &settings.instrument {
-        Some(p) => crate::config::read_params(p)?,
+        Some(p) => crate::instrument_file::read_params(p)?,
         None => (
-            crate::config::parse_instrument_toml(
-                crate::config::DEFAULT_INSTRUMENT_TOML,
-                crate::config::DEFAULT_INSTRUMENT_NAME,
+            crate::instrument_file::parse_instrument_toml(
+                crate::instrument_file::DEFAULT_INSTRUMENT_TOML,
+                crate::instrument_file::DEFAULT_INSTRUMENT_NAME,
             )?,
             None,
         ),
@@ -96,19 +92,22 @@ pub fn run_serve(a: ServeArgs) -> Result<i32, Failure> {
         gs.rebuild_threads = settings.rebuild_threads;
     }
     let tls = match (&settings.tls_cert, &settings.tls_key) {
-        (Some(c), Some(k)) => Some(server::tls_identity(c, k).map_err(|e| fail("tls_cert", e))?),
+        (Some(c), Some(k)) => {
+            Some(server::tls_identity(c, k).map_err(|e| Failure::input("tls_cert", e))?)
+        }
         _ => None,
     };
-    let guard = Arc::new(Guard::open(params, gs).map_err(|e| fail("data_dir", e.to_string()))?);
+    let guard =
+        Arc::new(Guard::open(params, gs).map_err(|e| Failure::input("data_dir", e.to_string()))?);
     let rt = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
-        .map_err(|e| fail("serve", e.to_string()))?;
+        .map_err(|e| Failure::input("serve", e.to_string()))?;
     rt.block_on(async move {
         let listener = tokio::net::TcpListener::bind(settings.listen)
             .await
-            .map_err(|e| fail("listen", format!("cannot bind {}: {e}", settings.listen)))?;
-        let local = listener.local_addr().map_err(|e| fail("listen", e.to_string()))?;
+            .map_err(|e| Failure::input("listen", format!("cannot bind {}: {e}", settings.listen)))?;
+        let local = listener.local_addr().map_err(|e| Failure::input("listen", e.to_string()))?;
         tracing::info!(address = %local, instrument = %guard.snapshot().instrument.name(), data_dir = %settings.data_dir.display(), token = auth.has_token(), "tasguard listening");
         eprintln!("tasguard listening on {local}");
         let shutdown = async {
@@ -123,8 +122,8 @@ pub fn run_serve(a: ServeArgs) -> Result<i32, Failure> {
             Some(a) => {
                 let l = tokio::net::TcpListener::bind(a)
                     .await
-                    .map_err(|e| fail("metrics_listen", format!("cannot bind {a}: {e}")))?;
-                let local = l.local_addr().map_err(|e| fail("metrics_listen", e.to_string()))?;
+                    .map_err(|e| Failure::input("metrics_listen", format!("cannot bind {a}: {e}")))?;
+                let local = l.local_addr().map_err(|e| Failure::input("metrics_listen", e.to_string()))?;
                 tracing::info!(address = %local, "metrics on http://{local}/metrics");
                 eprintln!("tasguard metrics on http://{local}/metrics");
                 Some(l)
@@ -132,7 +131,7 @@ pub fn run_serve(a: ServeArgs) -> Result<i32, Failure> {
             None => None,
         };
         let opts = server::RunOptions { tls, metrics_listener };
-        server::run_with(listener, guard.clone(), auth, opts, shutdown).await.map_err(|e| fail("serve", e))?;
+        server::run_with(listener, guard.clone(), auth, opts, shutdown).await.map_err(|e| Failure::input("serve", e))?;
         guard.shutdown();
         Ok(0)
     })

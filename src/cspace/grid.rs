@@ -853,7 +853,7 @@ mod tests {
     use std::sync::Arc;
 
     fn default_checker() -> StateChecker {
-        let inst = crate::config::load_instrument(None).expect("default instrument");
+        let inst = crate::instrument_file::load_instrument(None).expect("default instrument");
         StateChecker::new(Arc::new(inst))
     }
 

@@ -1,6 +1,6 @@
 //! The instrument file, as plain serde types (`*Params`). Units are in the key names:
 //! `_deg` degrees, `_m` metres, `_deg_per_s` degrees per second, `_deg_per_s2` degrees per
-//! second squared. [`crate::model::Instrument::from_params`] validates them; `crate::config`
+//! second squared. [`crate::model::Instrument::from_params`] validates them; `crate::instrument_file`
 //! reads them from TOML (or imports TAS-Paths XML) and maps errors to file, line and key.
 
 use serde::{Deserialize, Serialize};

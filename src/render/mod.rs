@@ -263,7 +263,7 @@ mod tests {
 
     #[test]
     fn pictures_render() {
-        let inst = Arc::new(crate::config::load_instrument(None).unwrap());
+        let inst = Arc::new(crate::instrument_file::load_instrument(None).unwrap());
         let checker = StateChecker::new(inst.clone());
         let map = PlannerMap::build(&checker, 2.0, 2.0).unwrap();
         let svg = cspace_svg(

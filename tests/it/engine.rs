@@ -9,12 +9,12 @@ use std::sync::{mpsc, Arc};
 use std::time::Duration;
 
 use tasguard::collision::{check_motion, DriveCommand};
-use tasguard::config::{parse_instrument_toml, DEFAULT_INSTRUMENT_TOML};
 use tasguard::engine::store::{AUDIT_FILE, STORE_FILE};
 use tasguard::engine::{
     etag_of, EngineError, Event, Guard, GuardSettings, InjectedFailure, ObstacleOp, RebuildState,
     UpdateRequest,
 };
+use tasguard::instrument_file::{parse_instrument_toml, DEFAULT_INSTRUMENT_TOML};
 use tasguard::model::params::{BodyParams, BoxParams, SphereParams};
 use tasguard::model::{Axis, InstrumentParams, Pose};
 

@@ -51,7 +51,7 @@ fn checker_of(inst: Instrument) -> StateChecker {
 }
 
 fn default_checker() -> StateChecker {
-    checker_of(tasguard::config::load_instrument(None).expect("default instrument"))
+    checker_of(tasguard::instrument_file::load_instrument(None).expect("default instrument"))
 }
 
 fn imported(name: &str) -> Option<StateChecker> {
@@ -182,7 +182,7 @@ fn random_body(rng: &mut Rng, name: String, frame: Option<&str>, reach: f64) -> 
 /// obstacles, either plane, either a3 rule. Every pair that never moves is allowed to touch.
 fn random_instrument(seed: u64) -> Instrument {
     let mut rng = Rng(seed);
-    let mut p: InstrumentParams = tasguard::config::load_instrument(None)
+    let mut p: InstrumentParams = tasguard::instrument_file::load_instrument(None)
         .expect("default instrument")
         .params
         .clone();

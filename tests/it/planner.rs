@@ -2,15 +2,13 @@
 //! the sweep check; "no path" exactly when a flood fill puts start and goal in different free
 //! regions; path quality against TAS-Paths' own figures.
 
-mod common;
-
 use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::Arc;
 
 use tasguard::collision::{check_motion, DriveCommand, StateChecker};
-use tasguard::config::load_instrument;
 use tasguard::cspace::{Cell, Grid};
+use tasguard::instrument_file::load_instrument;
 use tasguard::model::{Axis, Instrument, Pose};
 use tasguard::planner::{plan, PlanOutcome, PlanRequest, PlannerMap, Strategy};
 
@@ -155,7 +153,7 @@ fn flood_regions(g: &Grid) -> Vec<i32> {
 
 #[test]
 fn no_path_exactly_when_regions_differ() {
-    let inst = common::instrument(SPLIT, None);
+    let inst = crate::common::instrument(SPLIT, None);
     let c = StateChecker::new(Arc::new(inst));
     let map = PlannerMap::build(&c, 2.0, 2.0).unwrap();
     let labels = flood_regions(&map.grid);

@@ -19,6 +19,7 @@ use prometheus_client::metrics::histogram::{exponential_buckets, Histogram};
 use prometheus_client::metrics::info::Info;
 use prometheus_client::registry::Registry;
 
+use crate::api::Recorder;
 use crate::engine::{Event, Guard, RebuildState};
 
 #[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
@@ -226,18 +227,6 @@ impl Metrics {
             .observe(latency.as_secs_f64());
     }
 
-    /// One verdict (`safe`, `contact`, `startincollision`).
-    pub fn verdict(&self, outcome: &'static str) {
-        self.verdicts
-            .get_or_create(&OutcomeLabels { outcome })
-            .inc();
-    }
-
-    /// One plan answer.
-    pub fn plan(&self, outcome: &'static str) {
-        self.plans.get_or_create(&OutcomeLabels { outcome }).inc();
-    }
-
     /// A rebuild event from the engine (build durations are only known from events).
     pub fn event(&self, e: &Event) {
         if let Event::RebuildFinished { build_time_s, .. } = e {
@@ -265,6 +254,20 @@ impl Metrics {
         prometheus_client::encoding::text::encode(&mut out, &self.registry)
             .expect("writing to a String cannot fail");
         out
+    }
+}
+
+impl Recorder for Metrics {
+    /// One verdict (`safe`, `contact`, `startincollision`).
+    fn verdict(&self, outcome: &'static str) {
+        self.verdicts
+            .get_or_create(&OutcomeLabels { outcome })
+            .inc();
+    }
+
+    /// One plan answer.
+    fn plan(&self, outcome: &'static str) {
+        self.plans.get_or_create(&OutcomeLabels { outcome }).inc();
     }
 }
 

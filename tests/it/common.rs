@@ -7,7 +7,7 @@
 use std::sync::Arc;
 
 use tasguard::collision::StateChecker;
-use tasguard::config::instrument_from_toml;
+use tasguard::instrument_file::instrument_from_toml;
 use tasguard::model::Instrument;
 
 pub const BASE: &str = r#"

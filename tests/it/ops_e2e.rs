@@ -2,8 +2,7 @@
 //! that move by exactly what was done), systemd readiness / watchdog / stopping over a
 //! NOTIFY_SOCKET the test reads, and a short `tasguard loadtest` smoke run.
 
-mod common;
-use common::free_port;
+use crate::common::free_port;
 
 use std::os::unix::net::UnixDatagram;
 use std::process::{Child, Command, Stdio};

@@ -1,8 +1,7 @@
 //! Durability: the daemon binary is killed (SIGKILL) at random moments during a stream of
 //! acknowledged obstacle updates; after each restart every acknowledged update is there.
 
-mod common;
-use common::free_port;
+use crate::common::free_port;
 
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};

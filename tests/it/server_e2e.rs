@@ -33,8 +33,8 @@ async fn start(token: Option<&str>) -> Daemon {
 
 async fn start_with(token: Option<&str>, tls: Option<tonic::transport::Identity>) -> Daemon {
     let dir = tempfile::tempdir().unwrap();
-    let mut params = tasguard::config::parse_instrument_toml(
-        tasguard::config::DEFAULT_INSTRUMENT_TOML,
+    let mut params = tasguard::instrument_file::parse_instrument_toml(
+        tasguard::instrument_file::DEFAULT_INSTRUMENT_TOML,
         "default",
     )
     .unwrap();

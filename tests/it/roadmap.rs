@@ -617,7 +617,7 @@ proptest! {
 
 #[test]
 fn default_instrument_map_is_connected_within_each_region() {
-    let inst = Arc::new(tasguard::config::load_instrument(None).unwrap());
+    let inst = Arc::new(tasguard::instrument_file::load_instrument(None).unwrap());
     let checker = StateChecker::new(inst.clone());
     let spec = PlaneSpec::for_instrument(&inst, 1.0, 0.5);
     let speeds = (

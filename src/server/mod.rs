@@ -1,6 +1,8 @@
 //! The gRPC daemon: one per instrument. `run` takes a bound listener (tests use port 0) and a
 //! shutdown future; in-flight calls finish before it returns.
 
+pub mod metrics;
+
 use std::future::Future;
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -13,7 +15,7 @@ use tokio::net::TcpListener;
 use crate::api::pb::guard_service_server::GuardServiceServer;
 use crate::api::{auth::Auth, Service, FILE_DESCRIPTOR_SET};
 use crate::engine::Guard;
-use crate::metrics::{Metrics, MetricsLayer};
+use metrics::{Metrics, MetricsLayer};
 
 /// Largest request accepted, bytes.
 pub const MAX_REQUEST_BYTES: usize = 4 * 1024 * 1024;
@@ -310,7 +312,7 @@ pub async fn run_with(
             let stop = async move {
                 let _ = rx.wait_for(|stop| *stop).await;
             };
-            if let Err(e) = crate::metrics::serve(l, m, g, stop).await {
+            if let Err(e) = metrics::serve(l, m, g, stop).await {
                 tracing::error!(error = %e, "metrics endpoint failed");
             }
         })

@@ -1,15 +1,13 @@
 //! Pose-check scenarios on small instruments whose answers are computed by hand.
 
-mod common;
-
 use std::sync::Arc;
 
 use proptest::prelude::*;
 use tasguard::collision::{Scratch, StateChecker};
-use tasguard::config::load_instrument;
+use tasguard::instrument_file::load_instrument;
 use tasguard::model::{Axis, Pose};
 
-use common::{checker, instrument};
+use crate::common::{checker, instrument};
 
 const DETECTOR: &str = r#"
 [[bodies]]
@@ -137,7 +135,7 @@ fn limits_are_reported_with_the_axis() {
 fn rigidly_joined_overlap_must_be_declared() {
     let text = format!(
         "{}{}",
-        common::BASE.replacen(r#"["@sample", "@sample"], "#, "", 1),
+        crate::common::BASE.replacen(r#"["@sample", "@sample"], "#, "", 1),
         r#"
 [[bodies]]
 name = "table"
@@ -149,7 +147,7 @@ frame = "sample.in"
 sphere = { center_m = [0.0, 0.0, 0.5], radius_m = 0.2 }
 "#
     );
-    let e = tasguard::config::instrument_from_toml(&text, "t.toml").expect_err("overlap");
+    let e = tasguard::instrument_file::instrument_from_toml(&text, "t.toml").expect_err("overlap");
     assert!(e.to_string().contains("allowed_contacts"), "{e}");
     assert!(
         e.to_string().contains("'table'") && e.to_string().contains("'shield'"),

@@ -1,13 +1,11 @@
 //! Drive-command scenarios: the continuous check of real (unequal-speed) motions.
 
-mod common;
-
 use tasguard::collision::{
     check_batch, check_motion, DriveCommand, MotionError, MotionMode, Outcome,
 };
 use tasguard::model::{Axis, PartialPose, Pose};
 
-use common::checker;
+use crate::common::checker;
 
 /// The Thales case (TAS-Paths paper, Sect. 3.1). An analyser arm (0.2..1.5 m along the
 /// sample's outgoing beam) and a stub wall (pillar r = 0.2 m at (1.75, 0.4)) just beside the
@@ -143,12 +141,12 @@ fn start_in_collision_is_reported_distinctly() {
 #[test]
 fn wrapping_axis_takes_the_short_way() {
     // Build directly: a3 wrap with speed 2 deg/s; 170 -> -170 is 20 deg, 10 s.
-    let text = common::BASE.replacen(
+    let text = crate::common::BASE.replacen(
         "[axes.a3]\nmotor = \"a3\"\nlower_deg = -180.0\nupper_deg = 180.0\nspeed_deg_per_s = 1.0",
         "[axes.a3]\nmotor = \"a3\"\nlower_deg = -180.0\nupper_deg = 180.0\nspeed_deg_per_s = 2.0\nwrap = true",
         1,
     );
-    let inst = tasguard::config::instrument_from_toml(&text, "t.toml").unwrap();
+    let inst = tasguard::instrument_file::instrument_from_toml(&text, "t.toml").unwrap();
     let c = tasguard::collision::StateChecker::new(std::sync::Arc::new(inst));
     let mut target = PartialPose::default();
     target.set(Axis::A3, -170.0);

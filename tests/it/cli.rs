@@ -128,7 +128,7 @@ fn bad_instrument_file_names_file_line_and_key() {
     let dir = std::env::temp_dir().join(format!("tasguard-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let f = dir.join("bad.toml");
-    let text = tasguard::config::DEFAULT_INSTRUMENT_TOML.replacen(
+    let text = tasguard::instrument_file::DEFAULT_INSTRUMENT_TOML.replacen(
         "speed_deg_per_s = 0.5",
         "speed_deg_per_s = nan",
         1,
@@ -217,7 +217,8 @@ fn import_fixture_round_trips() {
     );
     let toml = String::from_utf8(out.stdout).unwrap();
     assert!(toml.starts_with("# tasguard instrument file"));
-    tasguard::config::instrument_from_toml(&toml, "imported.toml").expect("imported TOML loads");
+    tasguard::instrument_file::instrument_from_toml(&toml, "imported.toml")
+        .expect("imported TOML loads");
     let bad = f.with_file_name("bad_expr.taspaths");
     let (code, _, err) = run(&[
         "pose",

@@ -1,0 +1,20 @@
+//! The integration tests, in one binary: each module is one former `tests/<name>.rs`.
+//!
+//! One binary links tonic, axum and plotters once instead of once per file (eleven times
+//! before), which is most of the test build's link time. Add a new suite as `tests/it/<name>.rs`
+//! and declare it here. Run one suite with `cargo test --test it <name>::`.
+
+mod common;
+
+mod architecture;
+mod cli;
+mod collision_scenarios;
+mod crash;
+mod cspace_grid;
+mod engine;
+mod motion_oracle;
+mod motion_scenarios;
+mod ops_e2e;
+mod planner;
+mod roadmap;
+mod server_e2e;
