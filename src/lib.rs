@@ -28,7 +28,7 @@
 //! - [`server`]: sockets, TLS, health, reflection, systemd, graceful shutdown; its
 //!   [`server::metrics`] module is the Prometheus endpoint.
 //! - [`cli`]: the `tasguard` command line (one file per subcommand).
-//! - [`telemetry`]: logging.
+//! - [`telemetry`]: logging, text or JSON.
 
 pub mod api;
 pub mod cli;
