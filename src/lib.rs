@@ -13,6 +13,7 @@
 //! - [`cspace`]: the configuration plane sampled on a block-decided grid.
 //! - [`roadmap`]: contours → segments → Voronoi → graph of maximal clearance.
 //! - [`planner`]: safe paths: direct move, or road map + A* + shortcut, every segment verified.
+//! - [`monitor`]: the live motion monitor: predicts a running move, says when to stop.
 //! - [`import`]: the TAS-Paths `.taspaths` reader.
 //! - [`instrument_file`]: instrument files (TOML or TAS-Paths XML) with file/line/key errors.
 //! - [`export`]: waypoints as NICOS / NOMAD / SICS commands or CSV.
@@ -41,6 +42,7 @@ pub mod instrument_file;
 pub mod kinematics;
 pub mod math;
 pub mod model;
+pub mod monitor;
 pub mod planner;
 pub mod render;
 pub mod roadmap;

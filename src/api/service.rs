@@ -520,6 +520,18 @@ impl GuardService for Service {
         )))
     }
 
+    type MonitorMotionStream = super::monitor::MonitorStream;
+
+    async fn monitor_motion(
+        &self,
+        req: Request<tonic::Streaming<pb::MonitorMotionRequest>>,
+    ) -> Result<Response<Self::MonitorMotionStream>, Status> {
+        Ok(Response::new(super::monitor::serve(
+            self.guard.clone(),
+            req.into_inner(),
+        )))
+    }
+
     async fn render_config_space(
         &self,
         req: Request<pb::RenderConfigSpaceRequest>,

@@ -1,10 +1,14 @@
 //! Collision queries: the exact check at one pose ([`state_check`]) and the continuous check of
 //! a whole drive command ([`motion_check`]), after OMPL's split of state and motion validity.
 
+pub mod motion;
 pub mod motion_check;
 pub mod state_check;
 pub mod trajectory;
 
-pub use motion_check::{check_batch, check_motion, Contact, MotionError, Outcome, Verdict};
+pub use motion::Motion;
+pub use motion_check::{
+    check_batch, check_motion, check_path, Contact, MotionError, Outcome, Verdict,
+};
 pub use state_check::{Clearance, LimitViolation, PoseReport, Scratch, StateChecker};
 pub use trajectory::{DriveCommand, MotionMode, Trajectory};

@@ -14,6 +14,7 @@ use std::collections::BinaryHeap;
 
 use rayon::prelude::*;
 
+use super::motion::Motion;
 use super::state_check::{Scratch, StateChecker};
 use super::trajectory::{DriveCommand, Trajectory};
 use crate::model::{Axis, Pose};
@@ -164,11 +165,17 @@ impl Ord for Due {
 /// Checks one drive command. `Err` only for input that cannot be checked.
 pub fn check_motion(checker: &StateChecker, cmd: &DriveCommand) -> Result<Verdict, MotionError> {
     validate(checker, cmd)?;
-    let inst = checker.instrument();
-    let traj = Trajectory::new(inst, cmd).map_err(|b| MotionError::BadCommand {
+    let traj = Trajectory::new(checker.instrument(), cmd).map_err(|b| MotionError::BadCommand {
         field: b.field,
         message: b.message,
     })?;
+    Ok(check_path(checker, &traj))
+}
+
+/// The sweep check of any [`Motion`] (a drive command's [`Trajectory`], the live monitor's
+/// predictions). The caller has checked that its poses are finite.
+pub fn check_path(checker: &StateChecker, traj: &impl Motion) -> Verdict {
+    let inst = checker.instrument();
     let total = traj.duration_s();
     let tol = inst.params.motion.contact_tolerance_m;
     let omega = traj.max_speed_rad();
@@ -254,7 +261,7 @@ pub fn check_motion(checker: &StateChecker, cmd: &DriveCommand) -> Result<Verdic
                 format!("'{a}' touches '{b}'")
             })
             .collect();
-        return Ok(Verdict {
+        return Verdict {
             outcome: Outcome::StartInCollision,
             reason: format!(
                 "the start pose is already in collision: {}; drive out by hand or lift the obstacle",
@@ -274,7 +281,7 @@ pub fn check_motion(checker: &StateChecker, cmd: &DriveCommand) -> Result<Verdic
             duration_s: total,
             tolerance_m: tol,
             distance_queries: queries,
-        });
+        };
     }
 
     let mut placed_t = 0.0;
@@ -305,7 +312,7 @@ pub fn check_motion(checker: &StateChecker, cmd: &DriveCommand) -> Result<Verdic
             let pose = traj.pose_at(t);
             let [a, b] = checker.pair_names(p);
             let last_safe = last_time[p];
-            return Ok(Verdict {
+            return Verdict {
                 outcome: Outcome::Contact,
                 reason: format!(
                     "'{a}' would touch '{b}' {:.2} s into the move ({:.1}% of it) at {}",
@@ -327,7 +334,7 @@ pub fn check_motion(checker: &StateChecker, cmd: &DriveCommand) -> Result<Verdic
                 duration_s: total,
                 tolerance_m: tol,
                 distance_queries: queries,
-            });
+            };
         }
         last_time[p] = t;
         if let Some(next) = advance(p, t, d) {
@@ -339,7 +346,7 @@ pub fn check_motion(checker: &StateChecker, cmd: &DriveCommand) -> Result<Verdic
     let end = traj.end();
     let c = checker.clearance(&end, &mut s);
     min_clear = min_clear.min(c.distance_m);
-    Ok(Verdict {
+    Verdict {
         outcome: Outcome::Safe,
         reason: format!(
             "safe: {:.2} s move, minimum clearance {:.3} m",
@@ -354,7 +361,7 @@ pub fn check_motion(checker: &StateChecker, cmd: &DriveCommand) -> Result<Verdic
         duration_s: total,
         tolerance_m: tol,
         distance_queries: queries,
-    })
+    }
 }
 
 /// Checks many commands in parallel (rayon), in order.

@@ -217,6 +217,7 @@ pub(crate) fn parse_named(text: &str, file: Option<&str>) -> Result<InstrumentPa
             min_clearance_deg: 5.0,
         },
         kinematics,
+        monitor: Default::default(),
     })
 }
 

@@ -166,6 +166,9 @@ impl Instrument {
         if params.instrument.name.trim().is_empty() {
             return Err(ModelError::new("instrument.name", "must not be empty"));
         }
+        if let Some((key, why)) = params.monitor.problem() {
+            return Err(ModelError::new(key, why));
+        }
         let mut axes = Vec::with_capacity(6);
         for a in Axis::ALL {
             axes.push(check_axis(a, params.axes.by_index(a.index()))?);

@@ -31,6 +31,9 @@ pub struct InstrumentParams {
     pub cspace: CspaceParams,
     #[serde(default)]
     pub kinematics: KinematicsParams,
+    /// Live motion monitor settings (`crate::monitor`).
+    #[serde(default)]
+    pub monitor: MonitorParams,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -210,6 +213,99 @@ impl Default for MotionParams {
             contact_tolerance_m: default_tolerance(),
             allow_escape_from_collision: false,
         }
+    }
+}
+
+/// Live motion monitor settings (`[monitor]`); every key optional.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MonitorParams {
+    /// Delay between a STOP advice reaching the control system and the motors starting to
+    /// decelerate, seconds (>= 0).
+    pub reaction_time_s: f64,
+    /// Deceleration of axes without `accel_deg_per_s2`, deg/s² (> 0).
+    pub default_decel_deg_per_s2: f64,
+    /// A CONTINUE promises that braking started up to this long after the sample still stops
+    /// collision-free, seconds (> 0). Covers the time to the next answer.
+    pub decision_window_s: f64,
+    /// A stream with moving axes that sends no sample for this long gets a STOP, seconds
+    /// (> 0, at most `decision_window_s`).
+    pub silence_timeout_s: f64,
+    /// Deviation from the validated trajectory reported as leaving it, degrees (> 0).
+    pub deviation_tolerance_deg: f64,
+    /// How far ahead the prediction looks, seconds (> 0).
+    pub horizon_s: f64,
+    /// A position change larger than this between two samples counts as motion even when the
+    /// axis is not reported moving, degrees (> 0).
+    pub position_noise_deg: f64,
+}
+
+impl Default for MonitorParams {
+    fn default() -> Self {
+        MonitorParams {
+            reaction_time_s: 0.1,
+            default_decel_deg_per_s2: 2.0,
+            decision_window_s: 0.3,
+            silence_timeout_s: 0.25,
+            deviation_tolerance_deg: 0.5,
+            horizon_s: 10.0,
+            position_noise_deg: 0.01,
+        }
+    }
+}
+
+impl MonitorParams {
+    /// The first key (`monitor.<key>`) whose value is out of range, with why.
+    pub fn problem(&self) -> Option<(String, String)> {
+        let checks: [(&str, f64, bool); 7] = [
+            (
+                "reaction_time_s",
+                self.reaction_time_s,
+                self.reaction_time_s >= 0.0,
+            ),
+            (
+                "default_decel_deg_per_s2",
+                self.default_decel_deg_per_s2,
+                self.default_decel_deg_per_s2 > 0.0,
+            ),
+            (
+                "decision_window_s",
+                self.decision_window_s,
+                self.decision_window_s > 0.0,
+            ),
+            (
+                "silence_timeout_s",
+                self.silence_timeout_s,
+                self.silence_timeout_s > 0.0 && self.silence_timeout_s <= self.decision_window_s,
+            ),
+            (
+                "deviation_tolerance_deg",
+                self.deviation_tolerance_deg,
+                self.deviation_tolerance_deg > 0.0,
+            ),
+            (
+                "horizon_s",
+                self.horizon_s,
+                self.horizon_s > 0.0 && self.horizon_s <= 3600.0,
+            ),
+            (
+                "position_noise_deg",
+                self.position_noise_deg,
+                self.position_noise_deg > 0.0,
+            ),
+        ];
+        checks
+            .into_iter()
+            .find(|(_, v, ok)| !(v.is_finite() && *ok))
+            .map(|(k, v, _)| {
+                let why = match k {
+                    "reaction_time_s" => "must be a finite number >= 0",
+                    "silence_timeout_s" => "must be > 0 and at most decision_window_s",
+                    "horizon_s" => "must be > 0 and at most 3600",
+                    _ => "must be a finite number > 0",
+                };
+                (format!("monitor.{k}"), format!("{why}, got {v}"))
+            })
     }
 }
 

@@ -67,7 +67,7 @@ const KNOWN_SERVICES: [&str; 4] = [
     "/grpc.reflection.v1.ServerReflection/",
     "/grpc.reflection.v1alpha.ServerReflection/",
 ];
-const KNOWN_METHODS: [&str; 14] = [
+const KNOWN_METHODS: [&str; 15] = [
     "ValidateMove",
     "ValidateMoves",
     "PlanPath",
@@ -78,6 +78,7 @@ const KNOWN_METHODS: [&str; 14] = [
     "GetStatus",
     "WatchEvents",
     "RenderConfigSpace",
+    "MonitorMotion",
     "Check",
     "Watch",
     "List",

@@ -4,6 +4,9 @@
 //! further (3, 0). Every axis turns ±180°, 1 deg/s, no acceleration.
 #![allow(dead_code)]
 
+pub mod random;
+pub mod truth;
+
 use std::sync::Arc;
 
 use tasguard::collision::StateChecker;
