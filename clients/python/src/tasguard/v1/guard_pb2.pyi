@@ -49,6 +49,23 @@ class RebuildState(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     REBUILD_STATE_IDLE: _ClassVar[RebuildState]
     REBUILD_STATE_BUILDING: _ClassVar[RebuildState]
     REBUILD_STATE_FAILED: _ClassVar[RebuildState]
+
+class Advice(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
+    __slots__ = ()
+    ADVICE_UNSPECIFIED: _ClassVar[Advice]
+    ADVICE_CONTINUE: _ClassVar[Advice]
+    ADVICE_STOP: _ClassVar[Advice]
+
+class StopCause(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
+    __slots__ = ()
+    STOP_CAUSE_UNSPECIFIED: _ClassVar[StopCause]
+    STOP_CAUSE_COLLISION: _ClassVar[StopCause]
+    STOP_CAUSE_LIMIT: _ClassVar[StopCause]
+    STOP_CAUSE_CONTACT_AHEAD: _ClassVar[StopCause]
+    STOP_CAUSE_OFF_TRAJECTORY: _ClassVar[StopCause]
+    STOP_CAUSE_SILENCE: _ClassVar[StopCause]
+    STOP_CAUSE_COMMAND_UNSAFE: _ClassVar[StopCause]
+    STOP_CAUSE_UNKNOWN_MOTION: _ClassVar[StopCause]
 MOTION_MODE_UNSPECIFIED: MotionMode
 MOTION_MODE_SIMULTANEOUS: MotionMode
 MOTION_MODE_SEQUENTIAL: MotionMode
@@ -74,6 +91,17 @@ REBUILD_STATE_UNSPECIFIED: RebuildState
 REBUILD_STATE_IDLE: RebuildState
 REBUILD_STATE_BUILDING: RebuildState
 REBUILD_STATE_FAILED: RebuildState
+ADVICE_UNSPECIFIED: Advice
+ADVICE_CONTINUE: Advice
+ADVICE_STOP: Advice
+STOP_CAUSE_UNSPECIFIED: StopCause
+STOP_CAUSE_COLLISION: StopCause
+STOP_CAUSE_LIMIT: StopCause
+STOP_CAUSE_CONTACT_AHEAD: StopCause
+STOP_CAUSE_OFF_TRAJECTORY: StopCause
+STOP_CAUSE_SILENCE: StopCause
+STOP_CAUSE_COMMAND_UNSAFE: StopCause
+STOP_CAUSE_UNKNOWN_MOTION: StopCause
 
 class Angles(_message.Message):
     __slots__ = ("a1_deg", "a2_deg", "a3_deg", "a4_deg", "a5_deg", "a6_deg")
@@ -540,3 +568,71 @@ class RenderConfigSpaceResponse(_message.Message):
     png: bytes
     versions: Versions
     def __init__(self, png: _Optional[bytes] = ..., versions: _Optional[_Union[Versions, _Mapping]] = ...) -> None: ...
+
+class MonitorMotionRequest(_message.Message):
+    __slots__ = ("start", "sample")
+    START_FIELD_NUMBER: _ClassVar[int]
+    SAMPLE_FIELD_NUMBER: _ClassVar[int]
+    start: MonitorStart
+    sample: MotionSample
+    def __init__(self, start: _Optional[_Union[MonitorStart, _Mapping]] = ..., sample: _Optional[_Union[MotionSample, _Mapping]] = ...) -> None: ...
+
+class MonitorStart(_message.Message):
+    __slots__ = ("command", "versions", "start_t_s")
+    COMMAND_FIELD_NUMBER: _ClassVar[int]
+    VERSIONS_FIELD_NUMBER: _ClassVar[int]
+    START_T_S_FIELD_NUMBER: _ClassVar[int]
+    command: DriveCommand
+    versions: Versions
+    start_t_s: float
+    def __init__(self, command: _Optional[_Union[DriveCommand, _Mapping]] = ..., versions: _Optional[_Union[Versions, _Mapping]] = ..., start_t_s: _Optional[float] = ...) -> None: ...
+
+class MotionSample(_message.Message):
+    __slots__ = ("t_s", "angles", "velocities_deg_per_s", "moving_axes")
+    T_S_FIELD_NUMBER: _ClassVar[int]
+    ANGLES_FIELD_NUMBER: _ClassVar[int]
+    VELOCITIES_DEG_PER_S_FIELD_NUMBER: _ClassVar[int]
+    MOVING_AXES_FIELD_NUMBER: _ClassVar[int]
+    t_s: float
+    angles: Angles
+    velocities_deg_per_s: Angles
+    moving_axes: _containers.RepeatedScalarFieldContainer[str]
+    def __init__(self, t_s: _Optional[float] = ..., angles: _Optional[_Union[Angles, _Mapping]] = ..., velocities_deg_per_s: _Optional[_Union[Angles, _Mapping]] = ..., moving_axes: _Optional[_Iterable[str]] = ...) -> None: ...
+
+class MonitorMotionResponse(_message.Message):
+    __slots__ = ("t_s", "advice", "cause", "stop_axes", "reason", "warnings", "clearance_m", "closest", "time_to_contact_s", "contact_bodies", "stopping_margin_s", "braking_time_s", "deviation_deg", "velocities_deg_per_s", "moving_axes", "versions", "server_time_s")
+    T_S_FIELD_NUMBER: _ClassVar[int]
+    ADVICE_FIELD_NUMBER: _ClassVar[int]
+    CAUSE_FIELD_NUMBER: _ClassVar[int]
+    STOP_AXES_FIELD_NUMBER: _ClassVar[int]
+    REASON_FIELD_NUMBER: _ClassVar[int]
+    WARNINGS_FIELD_NUMBER: _ClassVar[int]
+    CLEARANCE_M_FIELD_NUMBER: _ClassVar[int]
+    CLOSEST_FIELD_NUMBER: _ClassVar[int]
+    TIME_TO_CONTACT_S_FIELD_NUMBER: _ClassVar[int]
+    CONTACT_BODIES_FIELD_NUMBER: _ClassVar[int]
+    STOPPING_MARGIN_S_FIELD_NUMBER: _ClassVar[int]
+    BRAKING_TIME_S_FIELD_NUMBER: _ClassVar[int]
+    DEVIATION_DEG_FIELD_NUMBER: _ClassVar[int]
+    VELOCITIES_DEG_PER_S_FIELD_NUMBER: _ClassVar[int]
+    MOVING_AXES_FIELD_NUMBER: _ClassVar[int]
+    VERSIONS_FIELD_NUMBER: _ClassVar[int]
+    SERVER_TIME_S_FIELD_NUMBER: _ClassVar[int]
+    t_s: float
+    advice: Advice
+    cause: StopCause
+    stop_axes: _containers.RepeatedScalarFieldContainer[str]
+    reason: str
+    warnings: _containers.RepeatedScalarFieldContainer[str]
+    clearance_m: float
+    closest: _containers.RepeatedScalarFieldContainer[str]
+    time_to_contact_s: float
+    contact_bodies: _containers.RepeatedScalarFieldContainer[str]
+    stopping_margin_s: float
+    braking_time_s: float
+    deviation_deg: Angles
+    velocities_deg_per_s: Angles
+    moving_axes: _containers.RepeatedScalarFieldContainer[str]
+    versions: Versions
+    server_time_s: float
+    def __init__(self, t_s: _Optional[float] = ..., advice: _Optional[_Union[Advice, str]] = ..., cause: _Optional[_Union[StopCause, str]] = ..., stop_axes: _Optional[_Iterable[str]] = ..., reason: _Optional[str] = ..., warnings: _Optional[_Iterable[str]] = ..., clearance_m: _Optional[float] = ..., closest: _Optional[_Iterable[str]] = ..., time_to_contact_s: _Optional[float] = ..., contact_bodies: _Optional[_Iterable[str]] = ..., stopping_margin_s: _Optional[float] = ..., braking_time_s: _Optional[float] = ..., deviation_deg: _Optional[_Union[Angles, _Mapping]] = ..., velocities_deg_per_s: _Optional[_Union[Angles, _Mapping]] = ..., moving_axes: _Optional[_Iterable[str]] = ..., versions: _Optional[_Union[Versions, _Mapping]] = ..., server_time_s: _Optional[float] = ...) -> None: ...

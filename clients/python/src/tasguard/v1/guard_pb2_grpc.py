@@ -85,6 +85,11 @@ class GuardServiceStub:
                 request_serializer=tasguard_dot_v1_dot_guard__pb2.RenderConfigSpaceRequest.SerializeToString,
                 response_deserializer=tasguard_dot_v1_dot_guard__pb2.RenderConfigSpaceResponse.FromString,
                 _registered_method=True)
+        self.MonitorMotion = channel.stream_stream(
+                '/tasguard.v1.GuardService/MonitorMotion',
+                request_serializer=tasguard_dot_v1_dot_guard__pb2.MonitorMotionRequest.SerializeToString,
+                response_deserializer=tasguard_dot_v1_dot_guard__pb2.MonitorMotionResponse.FromString,
+                _registered_method=True)
 
 
 class GuardServiceServicer:
@@ -161,6 +166,16 @@ class GuardServiceServicer:
         context.set_details('Method not implemented!')
         raise NotImplementedError('Method not implemented!')
 
+    def MonitorMotion(self, request_iterator, context):
+        """Watches a running move: an optional MonitorStart, then samples; one answer per sample.
+        Advises STOP before a collision (braking included), on a limit, on leaving the validated
+        trajectory towards a contact, and after a silence while axes move. Bad samples end the
+        stream with INVALID_ARGUMENT naming the field: treat a broken stream as STOP.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
 
 def add_GuardServiceServicer_to_server(servicer, server):
     rpc_method_handlers = {
@@ -213,6 +228,11 @@ def add_GuardServiceServicer_to_server(servicer, server):
                     servicer.RenderConfigSpace,
                     request_deserializer=tasguard_dot_v1_dot_guard__pb2.RenderConfigSpaceRequest.FromString,
                     response_serializer=tasguard_dot_v1_dot_guard__pb2.RenderConfigSpaceResponse.SerializeToString,
+            ),
+            'MonitorMotion': grpc.stream_stream_rpc_method_handler(
+                    servicer.MonitorMotion,
+                    request_deserializer=tasguard_dot_v1_dot_guard__pb2.MonitorMotionRequest.FromString,
+                    response_serializer=tasguard_dot_v1_dot_guard__pb2.MonitorMotionResponse.SerializeToString,
             ),
     }
     generic_handler = grpc.method_handlers_generic_handler(
@@ -486,6 +506,33 @@ class GuardService:
             '/tasguard.v1.GuardService/RenderConfigSpace',
             tasguard_dot_v1_dot_guard__pb2.RenderConfigSpaceRequest.SerializeToString,
             tasguard_dot_v1_dot_guard__pb2.RenderConfigSpaceResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def MonitorMotion(request_iterator,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.stream_stream(
+            request_iterator,
+            target,
+            '/tasguard.v1.GuardService/MonitorMotion',
+            tasguard_dot_v1_dot_guard__pb2.MonitorMotionRequest.SerializeToString,
+            tasguard_dot_v1_dot_guard__pb2.MonitorMotionResponse.FromString,
             options,
             channel_credentials,
             insecure,
