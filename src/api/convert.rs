@@ -5,7 +5,7 @@ use tonic::Status;
 use super::pb;
 use super::status::{invalid, out_of_range};
 use crate::collision::{Contact, DriveCommand, MotionMode, Outcome, Verdict};
-use crate::engine::Snapshot;
+use crate::engine::Versions;
 use crate::kinematics::{Hkle, Kinematics, Senses};
 use crate::model::params::{BodyParams, BoxParams, CapsuleParams, CylinderParams, SphereParams};
 use crate::model::{Axis, Instrument, PartialPose, Pose};
@@ -151,13 +151,13 @@ pub fn verdict(v: &Verdict) -> pb::Verdict {
     }
 }
 
-pub fn versions(s: &Snapshot, map_used: bool) -> pb::Versions {
-    let map = s.map.as_ref().filter(|_| map_used);
+/// What an answer was computed against.
+pub fn versions(v: &Versions) -> pb::Versions {
     pb::Versions {
-        obstacles_etag: s.etag.clone(),
-        obstacles_version: s.obstacles_version,
-        roadmap_version: map.map_or(0, |m| m.version),
-        roadmap_obstacles_version: map.map_or(0, |m| m.obstacles_version),
+        obstacles_etag: v.obstacles_etag.clone(),
+        obstacles_version: v.obstacles_version,
+        roadmap_version: v.roadmap.map_or(0, |m| m.0),
+        roadmap_obstacles_version: v.roadmap.map_or(0, |m| m.1),
     }
 }
 

@@ -4,7 +4,6 @@ use std::pin::Pin;
 use std::sync::Arc;
 use std::time::Duration;
 
-use rayon::prelude::*;
 use tokio_stream::{Stream, StreamExt};
 use tonic::{Request, Response, Status};
 
@@ -12,18 +11,29 @@ use super::auth::Auth;
 use super::convert::{self, angles, partial, versions};
 use super::pb::{self, guard_service_server::GuardService};
 use super::status::{engine, invalid, motion};
-use crate::collision::{check_batch, check_motion, DriveCommand};
-use crate::engine::{Event, Guard, ObstacleOp, RebuildState, Snapshot, UpdateRequest};
+use crate::collision::DriveCommand;
+use crate::engine::{Event, Guard, ObstacleOp, RebuildState, UpdateRequest, Versions};
 use crate::export::ExportFormat;
-use crate::planner::{plan, PlanOutcome, PlanRequest, Strategy};
+use crate::model::Instrument;
+use crate::planner::{PlanOutcome, PlanRequest, Strategy};
 
 /// Longest a planning request waits for a road map that matches the obstacles.
 const MAP_WAIT: Duration = Duration::from_secs(2);
 
 pub struct Service {
-    pub guard: Arc<Guard>,
-    pub auth: Auth,
-    pub metrics: Arc<dyn super::Recorder>,
+    pub(crate) guard: Arc<Guard>,
+    pub(crate) auth: Auth,
+    pub(crate) metrics: Arc<dyn super::Recorder>,
+}
+
+impl Service {
+    pub fn new(guard: Arc<Guard>, auth: Auth, metrics: Arc<dyn super::Recorder>) -> Service {
+        Service {
+            guard,
+            auth,
+            metrics,
+        }
+    }
 }
 
 /// The plan outcome as the wire reports it (out of limits is answered as no path).
@@ -42,34 +52,12 @@ async fn blocking<T: Send + 'static>(
         .map_err(|e| Status::internal(format!("worker failed: {e}")))?
 }
 
-/// A snapshot with a road map; waits briefly for the first one.
-fn with_map(guard: &Guard) -> Result<Arc<Snapshot>, Status> {
-    let s = guard.snapshot();
-    if s.map.is_some() {
-        return Ok(s);
-    }
-    guard
-        .wait_for_map(0, MAP_WAIT)
-        .ok_or_else(|| not_ready(guard, "the road map is being built; retry in 1 s"))
-}
-
-/// UNAVAILABLE, naming the failed build when that is why no map is there.
-fn not_ready(guard: &Guard, otherwise: &str) -> Status {
-    match guard.status().rebuild {
-        RebuildState::Failed { message, .. } => Status::unavailable(format!(
-            "the road map for the current obstacles failed to build ({message}); \
-             GetStatus shows the error, and a new build starts with the next obstacle update"
-        )),
-        _ => Status::unavailable(otherwise.to_string()),
-    }
-}
-
 pub fn status_of(guard: &Guard) -> pb::GetStatusResponse {
     let st = guard.status();
     let snap = guard.snapshot();
     pb::GetStatusResponse {
         instrument: snap.instrument.name().to_string(),
-        versions: Some(versions(&snap, true)),
+        versions: Some(versions(&Versions::with_newest_map(&snap))),
         roadmap_age_s: st.map_age_s.unwrap_or(0.0),
         rebuild_state: match st.rebuild {
             RebuildState::Idle => pb::RebuildState::Idle,
@@ -85,10 +73,9 @@ pub fn status_of(guard: &Guard) -> pb::GetStatusResponse {
 }
 
 fn plan_request(
-    s: &Snapshot,
+    inst: &Instrument,
     r: &pb::PlanPathRequest,
 ) -> Result<(PlanRequest, Option<ExportFormat>), Status> {
-    let inst = &s.instrument;
     let start = convert::position(inst, &inst.current, r.start.as_ref(), "start")?;
     let goal = convert::position(inst, &start, r.goal.as_ref(), "goal")?;
     let mut req = PlanRequest::new(start, goal);
@@ -121,36 +108,11 @@ fn plan_request(
     Ok((req, fmt))
 }
 
-/// Plans on the newest map against the newest obstacles; a stale map that cannot give a
-/// verified path waits for the rebuild (within `MAP_WAIT`) or answers UNAVAILABLE.
-fn plan_fresh(
-    guard: &Guard,
-    r: &pb::PlanPathRequest,
-) -> Result<(Arc<Snapshot>, PlanOutcome, Option<ExportFormat>), Status> {
-    let s = with_map(guard)?;
-    let (req, fmt) = plan_request(&s, r)?;
-    let map = s.map.as_ref().expect("with_map");
-    let out = plan(&s.checker, &map.map, &req);
-    let stale = map.obstacles_version < s.obstacles_version;
-    if stale && matches!(out, PlanOutcome::NoPath(_)) {
-        return match guard.wait_for_map(s.obstacles_version, MAP_WAIT) {
-            Some(s2) => {
-                let out = plan(&s2.checker, &s2.map.as_ref().expect("map").map, &req);
-                Ok((s2, out, fmt))
-            }
-            None => Err(not_ready(
-                guard,
-                "the road map is older than the obstacles and is being rebuilt; retry in 1 s",
-            )),
-        };
-    }
-    Ok((s, out, fmt))
-}
-
 fn plan_response(
-    s: &Snapshot,
+    inst: &Instrument,
     out: &PlanOutcome,
     fmt: Option<ExportFormat>,
+    v: &Versions,
 ) -> pb::PlanPathResponse {
     let p = out.found();
     pb::PlanPathResponse {
@@ -171,9 +133,9 @@ fn plan_response(
         min_clearance_deg: p.map_or(0.0, |p| p.min_clearance_deg),
         export_text: p
             .zip(fmt)
-            .map(|(p, f)| crate::export::export(&s.instrument, &p.waypoints, f))
+            .map(|(p, f)| crate::export::export(inst, &p.waypoints, f))
             .unwrap_or_default(),
-        versions: Some(versions(s, true)),
+        versions: Some(versions(v)),
     }
 }
 
@@ -218,13 +180,16 @@ impl GuardService for Service {
         &self,
         req: Request<pb::ValidateMoveRequest>,
     ) -> Result<Response<pb::ValidateMoveResponse>, Status> {
-        let s = self.guard.snapshot();
-        let cmd = convert::drive(&s.instrument, req.get_ref().command.as_ref(), "command")?;
-        let v = check_motion(&s.checker, &cmd).map_err(|e| motion("command.", &e))?;
+        let inst = self.guard.snapshot().instrument.clone();
+        let cmd = convert::drive(&inst, req.get_ref().command.as_ref(), "command")?;
+        let (v, ver) = self
+            .guard
+            .validate(&cmd)
+            .map_err(|e| motion("command.", &e))?;
         self.metrics.verdict(v.outcome.name());
         Ok(Response::new(pb::ValidateMoveResponse {
             verdict: Some(convert::verdict(&v)),
-            versions: Some(versions(&s, false)),
+            versions: Some(versions(&ver)),
         }))
     }
 
@@ -232,7 +197,7 @@ impl GuardService for Service {
         &self,
         req: Request<pb::ValidateMovesRequest>,
     ) -> Result<Response<pb::ValidateMovesResponse>, Status> {
-        let s = self.guard.snapshot();
+        let inst = self.guard.snapshot().instrument.clone();
         let r = req.into_inner();
         if r.commands.len() > 10_000 {
             return Err(invalid("commands", "at most 10000 commands per call"));
@@ -241,12 +206,13 @@ impl GuardService for Service {
             .commands
             .iter()
             .enumerate()
-            .map(|(i, c)| convert::drive(&s.instrument, Some(c), &format!("commands[{i}]")))
+            .map(|(i, c)| convert::drive(&inst, Some(c), &format!("commands[{i}]")))
             .collect::<Result<_, _>>()?;
-        let s2 = s.clone();
+        let guard = self.guard.clone();
         let metrics = self.metrics.clone();
-        let verdicts = blocking(move || {
-            check_batch(&s2.checker, &cmds)
+        let (verdicts, ver) = blocking(move || {
+            let (results, ver) = guard.validate_batch(&cmds);
+            let verdicts = results
                 .into_iter()
                 .enumerate()
                 .map(|(i, v)| {
@@ -256,12 +222,13 @@ impl GuardService for Service {
                     })
                     .map_err(|e| motion(&format!("commands[{i}]."), &e))
                 })
-                .collect::<Result<Vec<_>, _>>()
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok((verdicts, ver))
         })
         .await?;
         Ok(Response::new(pb::ValidateMovesResponse {
             verdicts,
-            versions: Some(versions(&s, false)),
+            versions: Some(versions(&ver)),
         }))
     }
 
@@ -273,9 +240,11 @@ impl GuardService for Service {
         let r = req.into_inner();
         let metrics = self.metrics.clone();
         let resp = blocking(move || {
-            let (s, out, fmt) = plan_fresh(&guard, &r)?;
+            let inst = guard.snapshot().instrument.clone();
+            let (req, fmt) = plan_request(&inst, &r)?;
+            let (out, ver) = guard.plan(&req, MAP_WAIT).map_err(engine)?;
             metrics.plan(plan_label(&out));
-            Ok(plan_response(&s, &out, fmt))
+            Ok(plan_response(&inst, &out, fmt, &ver))
         })
         .await?;
         Ok(Response::new(resp))
@@ -291,72 +260,53 @@ impl GuardService for Service {
         }
         let guard = self.guard.clone();
         let resp = blocking(move || {
-            let s = if r.plan_paths {
-                with_map(&guard)?
-            } else {
-                guard.snapshot()
-            };
-            let inst = &s.instrument;
+            let inst = guard.snapshot().instrument.clone();
             let current = convert::limited(
-                inst,
+                &inst,
                 inst.complete_pose(&partial(r.current.as_ref(), "current")?),
                 "current",
             )?;
-            let mode = convert::mode(inst, r.mode, &[], "")?;
-            let evaluations = r
+            let mode = convert::mode(&inst, r.mode, &[], "")?;
+            // Targets that do not decode are answered in place (reason), not as an RPC error.
+            let decoded: Vec<Result<_, Status>> = r
                 .targets
-                .par_iter()
+                .iter()
                 .enumerate()
-                .map(|(i, t)| {
-                    let mut e = pb::TargetEvaluation::default();
-                    let target = match convert::position(
-                        inst,
-                        &current,
-                        Some(t),
-                        &format!("targets[{i}]"),
-                    ) {
-                        Ok(q) => q,
-                        Err(st) => {
-                            e.reason = st.message().to_string();
-                            return e;
-                        }
-                    };
-                    e.target_angles = Some(angles(&target));
-                    let mut cmd = DriveCommand::to_pose(current, &target);
-                    cmd.mode = mode.clone();
-                    match check_motion(&s.checker, &cmd) {
-                        Ok(v) => {
-                            e.safe_directly = v.safe();
-                            e.direct_travel_time_s = v.duration_s;
-                            e.reason = v.reason.clone();
-                        }
-                        Err(err) => e.reason = err.to_string(),
-                    }
-                    if e.safe_directly {
-                        e.reachable = true;
-                        e.path_travel_time_s = e.direct_travel_time_s;
-                        let (a, b) = (current, target);
-                        e.path_length_deg = (b.get(crate::model::Axis::A4)
-                            - a.get(crate::model::Axis::A4))
-                        .hypot(b.get(crate::model::Axis::A2) - a.get(crate::model::Axis::A2));
-                    } else if r.plan_paths {
-                        let map = &s.map.as_ref().expect("with_map").map;
-                        let mut req = PlanRequest::new(current, target);
-                        req.mode = mode.clone();
-                        let out = plan(&s.checker, map, &req);
-                        e.reason = out.reason();
-                        if let Some(p) = out.found() {
-                            e.reachable = true;
-                            e.path_travel_time_s = p.travel_time_s;
-                            e.path_length_deg = p.length_deg;
+                .map(|(i, t)| convert::position(&inst, &current, Some(t), &format!("targets[{i}]")))
+                .collect();
+            let poses: Vec<_> = decoded
+                .iter()
+                .filter_map(|d| d.as_ref().ok())
+                .copied()
+                .collect();
+            let (judged, ver) = guard
+                .evaluate(current, &poses, &mode, r.plan_paths, MAP_WAIT)
+                .map_err(engine)?;
+            let mut judged = judged.into_iter();
+            let evaluations = decoded
+                .iter()
+                .map(|d| match d {
+                    Err(st) => pb::TargetEvaluation {
+                        reason: st.message().to_string(),
+                        ..Default::default()
+                    },
+                    Ok(target) => {
+                        let e = judged.next().unwrap_or_default();
+                        pb::TargetEvaluation {
+                            target_angles: Some(angles(target)),
+                            safe_directly: e.safe_directly,
+                            direct_travel_time_s: e.direct_travel_time_s,
+                            reachable: e.reachable,
+                            path_travel_time_s: e.path_travel_time_s,
+                            path_length_deg: e.path_length_deg,
+                            reason: e.reason,
                         }
                     }
-                    e
                 })
                 .collect();
             Ok(pb::EvaluateTargetsResponse {
                 evaluations,
-                versions: Some(versions(&s, r.plan_paths)),
+                versions: Some(versions(&ver)),
             })
         })
         .await?;
@@ -422,7 +372,7 @@ impl GuardService for Service {
                 .iter()
                 .map(convert::pb_obstacle)
                 .collect(),
-            versions: Some(versions(&s, false)),
+            versions: Some(versions(&Versions::of(&s))),
         }))
     }
 
@@ -551,31 +501,27 @@ impl GuardService for Service {
         );
         let guard = self.guard.clone();
         let resp = blocking(move || {
-            let s = with_map(&guard)?;
-            let map = &s.map.as_ref().expect("with_map").map;
+            let inst = guard.snapshot().instrument.clone();
             let mut path = None;
             if r.path_from.is_some() && r.path_to.is_some() {
-                let inst = &s.instrument;
                 let a = convert::limited(
-                    inst,
+                    &inst,
                     inst.complete_pose(&partial(r.path_from.as_ref(), "path_from")?),
                     "path_from",
                 )?;
                 let b = convert::limited(
-                    inst,
+                    &inst,
                     inst.complete_pose(&partial(r.path_to.as_ref(), "path_to")?),
                     "path_to",
                 )?;
-                path = plan(&s.checker, map, &PlanRequest::new(a, b))
-                    .found()
-                    .map(|p| p.waypoints.clone());
+                path = Some((a, b));
             }
-            let svg = crate::render::cspace_svg(map, path.as_deref(), (w, h))
-                .map_err(Status::internal)?;
-            let png = crate::render::svg_to_png(&svg).map_err(Status::internal)?;
+            let (png, ver) = guard
+                .render_cspace(path, (w, h), MAP_WAIT)
+                .map_err(engine)?;
             Ok(pb::RenderConfigSpaceResponse {
                 png,
-                versions: Some(versions(&s, true)),
+                versions: Some(versions(&ver)),
             })
         })
         .await?;

@@ -60,7 +60,8 @@ pub fn engine(e: EngineError) -> Status {
         ),
         EngineError::EtagMismatch { .. } => Status::failed_precondition(e.to_string()),
         EngineError::Unavailable(_) => Status::unavailable(e.to_string()),
-        EngineError::Corrupt { .. } | EngineError::Io(_) => {
+        EngineError::NotReady(m) => Status::unavailable(m.clone()),
+        EngineError::Corrupt { .. } | EngineError::Io(_) | EngineError::Internal(_) => {
             tracing::error!(error = %e, "engine failure");
             Status::internal(e.to_string())
         }

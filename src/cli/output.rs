@@ -11,6 +11,7 @@ use super::args::InputError;
 use crate::collision::Verdict;
 use crate::instrument_file::{load_instrument, ConfigError};
 use crate::model::{Axis, Instrument, Pose};
+use crate::server::settings::ServeError;
 
 /// Why a command could not answer: bad input or a bad instrument file (exit code 2).
 pub enum Failure {
@@ -33,6 +34,14 @@ impl From<InputError> for Failure {
 impl From<ConfigError> for Failure {
     fn from(e: ConfigError) -> Self {
         Failure::Config(e)
+    }
+}
+impl From<ServeError> for Failure {
+    fn from(e: ServeError) -> Self {
+        match e {
+            ServeError::Setting { field, message } => Failure::input(field, message),
+            ServeError::Instrument(c) => Failure::Config(c),
+        }
     }
 }
 

@@ -41,7 +41,7 @@ use rayon::prelude::*;
 
 use super::blocks::{prism_signed_distance, Prism};
 use crate::collision::{Scratch, StateChecker};
-use crate::model::params::{FixedK, HeldA3};
+use crate::model::params::HeldA3;
 use crate::model::{Axis, Instrument, Pose};
 
 /// State of one grid cell.
@@ -74,10 +74,7 @@ pub struct PlaneSpec {
 impl PlaneSpec {
     /// The plane of an instrument over its limits plus `margin_cells`, at `dx` × `dy` degrees.
     pub fn for_instrument(inst: &Instrument, dx_deg: f64, dy_deg: f64) -> PlaneSpec {
-        let y_axis = match inst.params.kinematics.fixed {
-            FixedK::Kf => Axis::A2,
-            FixedK::Ki => Axis::A6,
-        };
+        let (x_axis, y_axis) = inst.params.kinematics.fixed.plane_axes();
         let margin = inst.params.cspace.margin_cells as f64;
         let range = |a: Axis, d: f64| {
             let s = inst.axis(a);
@@ -90,10 +87,10 @@ impl PlaneSpec {
             let n = ((hi + margin * d - lo) / d).floor() as usize + 1;
             (lo, n)
         };
-        let (x0, nx) = range(Axis::A4, dx_deg);
+        let (x0, nx) = range(x_axis, dx_deg);
         let (y0, ny) = range(y_axis, dy_deg);
         PlaneSpec {
-            x_axis: Axis::A4,
+            x_axis,
             y_axis,
             x0_deg: x0,
             dx_deg,

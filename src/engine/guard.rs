@@ -22,6 +22,8 @@ pub struct Guard {
     /// The writer path: every update holds this for its whole duration.
     writer: Mutex<Store>,
     worker: Mutex<Option<JoinHandle<()>>>,
+    /// Size of the rebuild pool (settings resolved: never 0).
+    rebuild_threads: usize,
 }
 
 fn check_settings(s: &GuardSettings) -> Result<(), EngineError> {
@@ -77,8 +79,10 @@ impl Guard {
             obstacles = snapshot.obstacles().len(),
             "obstacle store opened"
         );
+        let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
+        let rebuild_threads = settings.rebuild_pool_threads(cores);
         let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(settings.rebuild_threads)
+            .num_threads(rebuild_threads)
             .thread_name(|i| format!("tasguard-rebuild-{i}"))
             .build()
             .map_err(|e| EngineError::Unavailable(format!("cannot start the rebuild pool: {e}")))?;
@@ -99,12 +103,18 @@ impl Guard {
             base,
             writer: Mutex::new(store),
             worker: Mutex::new(Some(handle)),
+            rebuild_threads,
         })
     }
 
     /// The current snapshot (lock-free). Use one snapshot for a whole request.
     pub fn snapshot(&self) -> Arc<Snapshot> {
         self.shared.current.load_full()
+    }
+
+    /// Threads of the rebuild pool (see [`GuardSettings::rebuild_threads`]).
+    pub fn rebuild_threads(&self) -> usize {
+        self.rebuild_threads
     }
 
     /// The instrument file the guard was opened with (its `obstacles` are the file's, not

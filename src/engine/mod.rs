@@ -14,6 +14,7 @@
 
 mod guard;
 mod ops;
+mod query;
 mod rebuild;
 mod snapshot;
 pub mod store;
@@ -23,6 +24,7 @@ use std::time::Duration;
 
 pub use guard::Guard;
 pub use ops::{ObstacleOp, UpdateOutcome, UpdateRequest};
+pub use query::{MappedSnapshot, TargetEvaluation, Versions};
 #[doc(hidden)]
 pub use rebuild::InjectedFailure;
 pub use snapshot::{etag_of, MapSnapshot, Snapshot};
@@ -34,7 +36,9 @@ pub struct GuardSettings {
     pub data_dir: PathBuf,
     /// Road-map grid step (x, y) in degrees (> 0).
     pub resolution_deg: (f64, f64),
-    /// Threads of the dedicated rebuild pool (0: one per core).
+    /// Threads of the dedicated rebuild pool; 0 = automatic: half the available cores, at
+    /// least one (the other half stays with the answers and the instrument control). See
+    /// [`GuardSettings::rebuild_pool_threads`].
     pub rebuild_threads: usize,
     /// Coalescing window: a rebuild starts once no update came for this long (bounded by
     /// [`MAX_DEBOUNCE_FACTOR`] windows in a continuous burst).
@@ -45,14 +49,23 @@ pub struct GuardSettings {
 pub const MAX_DEBOUNCE_FACTOR: u32 = 10;
 
 impl GuardSettings {
-    /// Defaults: 0.5° × 0.5°, half the cores (at least one), 50 ms debounce.
+    /// Defaults: 0.5° × 0.5°, automatic rebuild threads (half the cores, at least one),
+    /// 50 ms debounce.
     pub fn new(data_dir: impl Into<PathBuf>) -> Self {
-        let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
         GuardSettings {
             data_dir: data_dir.into(),
             resolution_deg: (0.5, 0.5),
-            rebuild_threads: (cores / 2).max(1),
+            rebuild_threads: 0,
             debounce: Duration::from_millis(50),
+        }
+    }
+
+    /// The rebuild pool's size: `rebuild_threads`, or for 0 half of `available` cores (at
+    /// least one). The one place that gives 0 its meaning.
+    pub fn rebuild_pool_threads(&self, available: usize) -> usize {
+        match self.rebuild_threads {
+            0 => (available / 2).max(1),
+            n => n,
         }
     }
 
@@ -91,6 +104,13 @@ pub enum EngineError {
     /// The guard cannot serve this now (shut down, writer broken).
     #[error("unavailable: {0}")]
     Unavailable(String),
+    /// No road map serves the request yet (the first build, or a rebuild after the obstacles
+    /// changed, is running or failed); the message says which and when to retry.
+    #[error("not ready: {0}")]
+    NotReady(String),
+    /// A step that should not fail did (e.g. drawing a picture); logged where it is mapped.
+    #[error("internal: {0}")]
+    Internal(String),
 }
 
 /// What the rebuild worker is doing.

@@ -318,6 +318,16 @@ pub enum FixedK {
     Ki,
 }
 
+impl FixedK {
+    /// The configuration plane's axes (x, y): a4 × a2 for fixed kf, a4 × a6 for fixed ki.
+    pub fn plane_axes(self) -> (super::Axis, super::Axis) {
+        match self {
+            FixedK::Kf => (super::Axis::A4, super::Axis::A2),
+            FixedK::Ki => (super::Axis::A4, super::Axis::A6),
+        }
+    }
+}
+
 /// How a held crystal angle follows while the configuration plane is sampled.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

@@ -1,207 +1,84 @@
-//! The gRPC daemon: one per instrument. `run` takes a bound listener (tests use port 0) and a
-//! shutdown future; in-flight calls finish before it returns.
+//! The gRPC daemon: one per instrument. [`run`] takes a bound listener (tests use port 0),
+//! the layered [`settings`] and a shutdown future; in-flight calls finish before it returns.
+//! [`serve`] / [`serve_with`] serve a guard the caller opened.
 
 pub mod metrics;
+pub mod settings;
 
 use std::future::Future;
-use std::net::SocketAddr;
-use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
 
-use serde::Deserialize;
 use tokio::net::TcpListener;
 
 use crate::api::pb::guard_service_server::GuardServiceServer;
 use crate::api::{auth::Auth, Service, FILE_DESCRIPTOR_SET};
 use crate::engine::Guard;
 use metrics::{Metrics, MetricsLayer};
+use settings::{ServeError, ServeSettings};
 
 /// Largest request accepted, bytes.
 pub const MAX_REQUEST_BYTES: usize = 4 * 1024 * 1024;
 /// Concurrent requests per connection.
 pub const CONCURRENCY_PER_CONNECTION: usize = 256;
 
-/// The daemon's settings after layering (defaults < file < environment < flags).
-#[derive(Clone, Debug, PartialEq)]
-pub struct ServeSettings {
-    pub listen: SocketAddr,
-    /// Instrument file; `None` = the embedded default.
-    pub instrument: Option<PathBuf>,
-    pub data_dir: PathBuf,
-    pub token_file: Option<PathBuf>,
-    /// `text` or `json`.
-    pub log_format: String,
-    /// Road-map grid (x, y) in degrees; `None` = the instrument file's `[cspace]`.
-    pub resolution_deg: Option<(f64, f64)>,
-    /// Threads of the rebuild pool (0 = half the cores).
-    pub rebuild_threads: usize,
-    /// TLS certificate chain and private key (PEM files); both or neither.
-    pub tls_cert: Option<PathBuf>,
-    pub tls_key: Option<PathBuf>,
-    /// Prometheus text endpoint (`GET /metrics`); `None` = off.
-    pub metrics_listen: Option<SocketAddr>,
-}
-
-impl Default for ServeSettings {
-    fn default() -> Self {
-        ServeSettings {
-            listen: "127.0.0.1:50051".parse().expect("address"),
-            instrument: None,
-            data_dir: PathBuf::from("tasguard-data"),
-            token_file: None,
-            log_format: "text".into(),
-            resolution_deg: None,
-            rebuild_threads: 0,
-            tls_cert: None,
-            tls_key: None,
-            metrics_listen: None,
+/// The daemon: reads the token and the instrument file, refuses a non-loopback listener
+/// without a token, opens the guard on the data directory, binds the metrics endpoint if
+/// asked, and serves on `listener` until `shutdown` completes (then stops the guard).
+pub async fn run(
+    listener: TcpListener,
+    settings: ServeSettings,
+    shutdown: impl Future<Output = ()> + Send,
+) -> Result<(), ServeError> {
+    let env = |k: &str| std::env::var(k).ok();
+    let local = listener
+        .local_addr()
+        .map_err(|e| ServeError::setting("listen", e.to_string()))?;
+    let auth = Auth::new(
+        settings::token(&settings, &env).map_err(|e| ServeError::setting("token_file", e))?,
+    );
+    settings::check_exposure(&local, &auth).map_err(|e| ServeError::setting("listen", e))?;
+    let params = settings::instrument_params(&settings)?;
+    let gs = settings::guard_settings(&settings, &params);
+    let tls = match (&settings.tls_cert, &settings.tls_key) {
+        (Some(c), Some(k)) => {
+            Some(settings::tls_identity(c, k).map_err(|e| ServeError::setting("tls_cert", e))?)
         }
-    }
-}
-
-/// `config/tasguard.toml`: every key optional.
-#[derive(Clone, Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ServeFile {
-    pub listen: Option<String>,
-    pub instrument: Option<PathBuf>,
-    pub data_dir: Option<PathBuf>,
-    pub token_file: Option<PathBuf>,
-    pub log_format: Option<String>,
-    pub resolution_deg: Option<f64>,
-    pub resolution_y_deg: Option<f64>,
-    pub rebuild_threads: Option<usize>,
-    pub tls_cert: Option<PathBuf>,
-    pub tls_key: Option<PathBuf>,
-    pub metrics_listen: Option<String>,
-}
-
-/// Command-line overrides.
-#[derive(Debug, Default, Clone)]
-pub struct ServeFlags {
-    pub listen: Option<String>,
-    pub instrument: Option<PathBuf>,
-    pub data_dir: Option<PathBuf>,
-    pub token_file: Option<PathBuf>,
-    pub tls_cert: Option<PathBuf>,
-    pub tls_key: Option<PathBuf>,
-    pub metrics_listen: Option<String>,
-}
-
-fn addr(s: &str, what: &str) -> Result<SocketAddr, String> {
-    s.parse()
-        .map_err(|e| format!("{what}: '{s}' is not an address like 127.0.0.1:50051 ({e})"))
-}
-
-/// Layers defaults < file < environment (`TASGUARD_*`) < flags.
-pub fn layer(
-    file: Option<(&str, ServeFile)>,
-    env: &dyn Fn(&str) -> Option<String>,
-    flags: &ServeFlags,
-) -> Result<ServeSettings, String> {
-    let mut s = ServeSettings::default();
-    if let Some((name, f)) = file {
-        if let Some(l) = f.listen {
-            s.listen = addr(&l, &format!("{name}: key 'listen'"))?;
+        _ => None,
+    };
+    let guard = Arc::new(
+        Guard::open(params, gs).map_err(|e| ServeError::setting("data_dir", e.to_string()))?,
+    );
+    tracing::info!(address = %local, instrument = %guard.snapshot().instrument.name(),
+        data_dir = %settings.data_dir.display(), token = auth.has_token(),
+        rebuild_threads = guard.rebuild_threads(), "tasguard listening");
+    eprintln!("tasguard listening on {local}");
+    let metrics_listener = match settings.metrics_listen {
+        Some(a) => {
+            let l = TcpListener::bind(a).await.map_err(|e| {
+                ServeError::setting("metrics_listen", format!("cannot bind {a}: {e}"))
+            })?;
+            let local = l
+                .local_addr()
+                .map_err(|e| ServeError::setting("metrics_listen", e.to_string()))?;
+            tracing::info!(address = %local, "metrics on http://{local}/metrics");
+            eprintln!("tasguard metrics on http://{local}/metrics");
+            Some(l)
         }
-        s.instrument = f.instrument.or(s.instrument);
-        s.data_dir = f.data_dir.unwrap_or(s.data_dir);
-        s.token_file = f.token_file.or(s.token_file);
-        s.log_format = f.log_format.unwrap_or(s.log_format);
-        if let Some(r) = f.resolution_deg {
-            s.resolution_deg = Some((r, f.resolution_y_deg.unwrap_or(r)));
-        }
-        s.rebuild_threads = f.rebuild_threads.unwrap_or(s.rebuild_threads);
-        s.tls_cert = f.tls_cert.or(s.tls_cert);
-        s.tls_key = f.tls_key.or(s.tls_key);
-        if let Some(l) = f.metrics_listen {
-            s.metrics_listen = Some(addr(&l, &format!("{name}: key 'metrics_listen'"))?);
-        }
-    }
-    if let Some(l) = env("TASGUARD_LISTEN") {
-        s.listen = addr(&l, "TASGUARD_LISTEN")?;
-    }
-    if let Some(v) = env("TASGUARD_INSTRUMENT") {
-        s.instrument = Some(v.into());
-    }
-    if let Some(v) = env("TASGUARD_DATA_DIR") {
-        s.data_dir = v.into();
-    }
-    if let Some(v) = env("TASGUARD_TOKEN_FILE") {
-        s.token_file = Some(v.into());
-    }
-    if let Some(v) = env("TASGUARD_LOG_FORMAT") {
-        s.log_format = v;
-    }
-    if let Some(v) = env("TASGUARD_TLS_CERT") {
-        s.tls_cert = Some(v.into());
-    }
-    if let Some(v) = env("TASGUARD_TLS_KEY") {
-        s.tls_key = Some(v.into());
-    }
-    if let Some(l) = env("TASGUARD_METRICS_LISTEN") {
-        s.metrics_listen = Some(addr(&l, "TASGUARD_METRICS_LISTEN")?);
-    }
-    if let Some(l) = &flags.listen {
-        s.listen = addr(l, "--listen")?;
-    }
-    if let Some(l) = &flags.metrics_listen {
-        s.metrics_listen = Some(addr(l, "--metrics-listen")?);
-    }
-    s.instrument = flags.instrument.clone().or(s.instrument);
-    s.data_dir = flags.data_dir.clone().unwrap_or(s.data_dir);
-    s.token_file = flags.token_file.clone().or(s.token_file);
-    s.tls_cert = flags.tls_cert.clone().or(s.tls_cert);
-    s.tls_key = flags.tls_key.clone().or(s.tls_key);
-    if s.tls_cert.is_some() != s.tls_key.is_some() {
-        return Err("TLS needs both a certificate (tls_cert) and a key (tls_key)".into());
-    }
-    if !matches!(s.log_format.as_str(), "text" | "json") {
-        return Err(format!(
-            "log_format must be 'text' or 'json', got '{}'",
-            s.log_format
-        ));
-    }
-    Ok(s)
+        None => None,
+    };
+    let opts = RunOptions {
+        tls,
+        metrics_listener,
+    };
+    let result = serve_with(listener, guard.clone(), auth, opts, shutdown)
+        .await
+        .map_err(|e| ServeError::setting("serve", e));
+    guard.shutdown();
+    result
 }
 
-/// The token from `token_file`, else `TASGUARD_TOKEN`. Never logged.
-pub fn token(
-    s: &ServeSettings,
-    env: &dyn Fn(&str) -> Option<String>,
-) -> Result<Option<String>, String> {
-    if let Some(f) = &s.token_file {
-        let t =
-            std::fs::read_to_string(f).map_err(|e| format!("token file {}: {e}", f.display()))?;
-        return Ok(Some(t.trim().to_string()).filter(|t| !t.is_empty()));
-    }
-    Ok(env("TASGUARD_TOKEN")
-        .map(|t| t.trim().to_string())
-        .filter(|t| !t.is_empty()))
-}
-
-/// Refuses to serve mutations without a token on a non-loopback address.
-pub fn check_exposure(listen: &SocketAddr, auth: &Auth) -> Result<(), String> {
-    if !listen.ip().is_loopback() && !auth.has_token() {
-        return Err(format!(
-            "refusing to listen on {listen} without a token: set --token-file or TASGUARD_TOKEN (without a token only loopback is allowed)"
-        ));
-    }
-    Ok(())
-}
-
-/// Reads a TLS identity (PEM certificate chain and key).
-pub fn tls_identity(
-    cert: &std::path::Path,
-    key: &std::path::Path,
-) -> Result<tonic::transport::Identity, String> {
-    let c = std::fs::read(cert).map_err(|e| format!("tls_cert {}: {e}", cert.display()))?;
-    let k = std::fs::read(key).map_err(|e| format!("tls_key {}: {e}", key.display()))?;
-    Ok(tonic::transport::Identity::from_pem(c, k))
-}
-
-/// What `run_with` serves besides the gRPC service.
+/// What [`serve_with`] serves besides the gRPC service.
 #[derive(Default)]
 pub struct RunOptions {
     /// TLS identity: with it, connections are TLS (rustls).
@@ -212,7 +89,7 @@ pub struct RunOptions {
 
 /// Serves until `shutdown` completes; health is SERVING once the first road map is ready.
 /// With `tls`, connections are TLS (rustls).
-pub async fn run(
+pub async fn serve(
     listener: TcpListener,
     guard: Arc<Guard>,
     auth: Auth,
@@ -223,7 +100,7 @@ pub async fn run(
         tls,
         ..RunOptions::default()
     };
-    run_with(listener, guard, auth, opts, shutdown).await
+    serve_with(listener, guard, auth, opts, shutdown).await
 }
 
 /// Tells systemd (when `NOTIFY_SOCKET` is set; otherwise nothing happens).
@@ -250,10 +127,10 @@ async fn watchdog(guard: Arc<Guard>, period: Duration) {
     }
 }
 
-/// As [`run`], with the metrics endpoint and other options. Sends systemd `READY=1` once the
+/// As [`serve`], with the metrics endpoint and other options. Sends systemd `READY=1` once the
 /// first road map serves, `STATUS=` on changes, `WATCHDOG=1` when asked, `STOPPING=1` at the
 /// end.
-pub async fn run_with(
+pub async fn serve_with(
     listener: TcpListener,
     guard: Arc<Guard>,
     auth: Auth,
@@ -332,12 +209,8 @@ pub async fn run_with(
         .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
         .build_v1alpha()
         .map_err(|e| e.to_string())?;
-    let svc = GuardServiceServer::new(Service {
-        guard,
-        auth,
-        metrics: metrics.clone(),
-    })
-    .max_decoding_message_size(MAX_REQUEST_BYTES);
+    let svc = GuardServiceServer::new(Service::new(guard, auth, metrics.clone()))
+        .max_decoding_message_size(MAX_REQUEST_BYTES);
     // One line per RPC: method (span), gRPC status class and latency.
     let trace = tower_http::trace::TraceLayer::new_for_grpc()
         .make_span_with(

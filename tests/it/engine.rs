@@ -620,3 +620,24 @@ fn a_second_guard_on_the_same_data_dir_is_refused_until_the_first_closes() {
     let again = open(dir.path(), 10);
     assert!(again.snapshot().obstacles().iter().any(|o| o.name == "p"));
 }
+
+/// `rebuild_threads = 0` means "automatic": half the available cores, at least one, in the
+/// engine and in the daemon alike (the daemon passes 0 through). A number is taken as given.
+#[test]
+fn rebuild_threads_zero_is_half_the_cores() {
+    let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let dir = tempfile::tempdir().unwrap();
+    let mut s = settings(dir.path(), 10);
+    s.rebuild_threads = 0;
+    assert_eq!(s.rebuild_pool_threads(8), 4);
+    assert_eq!(s.rebuild_pool_threads(1), 1);
+    assert_eq!(s.rebuild_pool_threads(3), 1);
+    let g = Guard::open(base(), s.clone()).expect("guard opens");
+    assert_eq!(g.rebuild_threads(), (cores / 2).max(1));
+    drop(g);
+    s.rebuild_threads = 3;
+    assert_eq!(s.rebuild_pool_threads(8), 3);
+    let g = Guard::open(base(), s).expect("guard opens");
+    assert_eq!(g.rebuild_threads(), 3);
+    assert_eq!(GuardSettings::new(dir.path()).rebuild_threads, 0);
+}

@@ -12,6 +12,7 @@ mod collision_scenarios;
 mod crash;
 mod cspace_grid;
 mod engine;
+mod evaluate;
 mod monitor_e2e;
 mod monitor_property;
 mod monitor_scenarios;

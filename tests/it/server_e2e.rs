@@ -45,7 +45,7 @@ async fn start_with(token: Option<&str>, tls: Option<tonic::transport::Identity>
     let addr = listener.local_addr().unwrap();
     let (tx, rx) = tokio::sync::oneshot::channel::<()>();
     let g = guard.clone();
-    tokio::spawn(tasguard::server::run(
+    tokio::spawn(tasguard::server::serve(
         listener,
         g,
         Auth::new(token.map(str::to_string)),
