@@ -36,8 +36,19 @@ const ROOTS: &[&str] = &["lib", "main"];
 const SERVICE_CRATES: &[&str] = &["tokio", "tonic", "prost", "arc_swap", "axum"];
 /// External crates the engine must not name: it speaks plain Rust, not gRPC or HTTP.
 const WIRE_CRATES: &[&str] = &["tonic", "prost", "axum"];
-/// Modules the server may use: everything it serves goes through the api and the engine.
-const SERVER_MAY_USE: &[&str] = &["api", "engine", "instrument_file", "telemetry", "server"];
+/// Core modules the api must not call: their work is the engine's (planning on a map,
+/// pictures of it), so every request gets the engine's policy (snapshot, wait, versions).
+const API_MUST_NOT_USE: &[&str] = &["cspace", "roadmap", "render"];
+/// Modules the server may use: everything it serves goes through the api and the engine;
+/// from the core only the instrument file and its plain data types (`model`).
+const SERVER_MAY_USE: &[&str] = &[
+    "api",
+    "engine",
+    "instrument_file",
+    "model",
+    "telemetry",
+    "server",
+];
 
 /// One forbidden reference: where, what, and which rule.
 #[derive(Debug, PartialEq)]
@@ -283,6 +294,9 @@ pub fn check_source(file: &str, module: &str, src: &str) -> Vec<Violation> {
             if module == "api" && (m == "server" || m == "cli") {
                 add(line, path.clone(), "the api imports the server or the CLI");
             }
+            if module == "api" && API_MUST_NOT_USE.contains(&m.as_str()) {
+                add(line, path.clone(), "the api bypasses the engine");
+            }
             if module == "server" && !SERVER_MAY_USE.contains(&m.as_str()) {
                 add(line, path, "the server bypasses the api (goes to the core)");
             }
@@ -433,6 +447,16 @@ fn scanner_finds_upward_and_bypassing_imports() {
             "the server bypasses the api (goes to the core)"
         )
     );
-    let api = "use crate::server::metrics::Metrics;\n";
-    assert_eq!(check_source("api/x.rs", "api", api).len(), 1);
+    let api = "use crate::server::metrics::Metrics;\nfn f() { crate::render::cspace_svg(); }\n";
+    let rules: Vec<&str> = check_source("api/x.rs", "api", api)
+        .iter()
+        .map(|v| v.rule)
+        .collect();
+    assert_eq!(
+        rules,
+        vec![
+            "the api imports the server or the CLI",
+            "the api bypasses the engine"
+        ]
+    );
 }
