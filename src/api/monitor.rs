@@ -13,7 +13,7 @@ use tonic::{Status, Streaming};
 use super::convert::{self, angles, versions};
 use super::pb;
 use super::status::{invalid, motion, proto_field};
-use crate::engine::Guard;
+use crate::engine::{Guard, Versions};
 use crate::model::{Axis, Instrument, PartialPose};
 use crate::monitor::{Advice, Answer, Monitor, Sample, SampleError, StopCause};
 
@@ -65,7 +65,7 @@ async fn run(guard: Arc<Guard>, mut inbound: Streaming<pb::MonitorMotionRequest>
                         if let Some(a) = m.silence(silent) {
                             let snap = s.guard.snapshot();
                             let mut r = response(&a);
-                            r.versions = Some(versions(&snap, false));
+                            r.versions = Some(versions(&Versions::of(&snap)));
                             tracing::warn!(reason = %a.reason, "monitor: silent stream stopped");
                             if tx.send(Ok(r)).await.is_err() {
                                 return;
@@ -164,7 +164,7 @@ impl Session {
                 }
                 let mut r = response(&a);
                 r.warnings.splice(0..0, self.pending.drain(..));
-                r.versions = Some(versions(&snap, false));
+                r.versions = Some(versions(&Versions::of(&snap)));
                 Ok(Some(r))
             }
             None => Err(invalid("kind", "give start or sample")),

@@ -11,7 +11,6 @@
 //! ```
 
 use std::sync::Arc;
-use std::time::Duration;
 
 use tasguard::api::auth::Auth;
 use tasguard::api::pb::{self, guard_service_client::GuardServiceClient};
@@ -63,7 +62,7 @@ async fn lengths(fixed: FixedK, target: pb::Angles) -> (f64, f64, f64) {
         .await
         .unwrap();
     let current = angles(&[("a2", 90.0), ("a4", -90.0), ("a6", 90.0)]);
-    let mut evaluate = |plan_paths| {
+    let evaluate = |plan_paths| {
         let req = pb::EvaluateTargetsRequest {
             current: Some(current),
             targets: vec![position(target)],

@@ -33,7 +33,7 @@ async fn start() -> Daemon {
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();
     let (tx, rx) = tokio::sync::oneshot::channel::<()>();
-    tokio::spawn(tasguard::server::run(
+    tokio::spawn(tasguard::server::serve(
         listener,
         guard.clone(),
         Auth::new(None),
