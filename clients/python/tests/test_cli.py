@@ -32,6 +32,21 @@ def test_status_and_json(daemon):
     assert j["serving"] is True and j["versions"]["obstacles_etag"]
 
 
+def test_global_flags_after_the_subcommand(daemon, tmp_path):
+    """`tasguard-ctl status --json` reads as `tasguard check ... --json` does in the Rust CLI."""
+    r = run_ctl("status", "--json", "--target", daemon.target, "--timeout", "3")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["serving"] is True
+    # After the name overrides before it; unset after the name keeps what came before.
+    r = run_ctl("--target", "127.0.0.1:1", "health", "--target", daemon.target)
+    assert r.returncode == 0 and r.stdout.strip() == "SERVING", r.stderr
+    r = run_ctl("--json", "--target", daemon.target, "health")
+    assert json.loads(r.stdout)["status"] == "SERVING"
+    missing = tmp_path / "no-such-token"
+    r = run_ctl("obstacles", "list", "--target", daemon.target, "--token-file", str(missing))
+    assert r.returncode == 3 and "cannot read token file" in r.stderr
+
+
 def test_target_from_env(daemon):
     r = run_ctl("health", env_extra={"TASGUARD_TARGET": daemon.target})
     assert r.returncode == 0 and r.stdout.strip() == "SERVING"

@@ -6,6 +6,7 @@ Exit codes: 0 ok (safe / found / serving); 1 refused move, no path, not serving;
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import sys
@@ -221,20 +222,32 @@ def cmd_render(c: GuardClient, args) -> int:
     return EXIT_OK
 
 
+def _global_flags(p: argparse.ArgumentParser, defaults: bool) -> None:
+    """The flags every subcommand takes, before or after its name (`tasguard-ctl status --json`
+    as well as `tasguard-ctl --json status`). After the name they have no default, so they
+    only override what was given before it."""
+    def d(value: Any) -> Any:
+        return value if defaults else argparse.SUPPRESS
+    p.add_argument("--target", default=d(os.environ.get("TASGUARD_TARGET", "127.0.0.1:50051")),
+                   help="daemon address (default: $TASGUARD_TARGET or 127.0.0.1:50051)")
+    p.add_argument("--token-file", default=d(None), help="file holding the bearer token (default: $TASGUARD_TOKEN)")
+    p.add_argument("--tls-ca", default=d(None), help="PEM root certificate: connect with TLS")
+    p.add_argument("--timeout", type=float, default=d(5.0), help="deadline per call, seconds")
+    p.add_argument("--json", action="store_true", default=d(False), help="machine-readable output")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="tasguard-ctl", description="Operate a tasguard collision-guard daemon.")
-    p.add_argument("--target", default=os.environ.get("TASGUARD_TARGET", "127.0.0.1:50051"),
-                   help="daemon address (default: $TASGUARD_TARGET or 127.0.0.1:50051)")
-    p.add_argument("--token-file", help="file holding the bearer token (default: $TASGUARD_TOKEN)")
-    p.add_argument("--tls-ca", help="PEM root certificate: connect with TLS")
-    p.add_argument("--timeout", type=float, default=5.0, help="deadline per call, seconds")
-    p.add_argument("--json", action="store_true", help="machine-readable output")
+    _global_flags(p, defaults=True)
+    common = argparse.ArgumentParser(add_help=False)
+    _global_flags(common, defaults=False)
     sub = p.add_subparsers(dest="command", required=True)
+    add = functools.partial(sub.add_parser, parents=[common])
 
-    sub.add_parser("status", help="instrument, versions, road map, rebuild state")
-    sub.add_parser("health", help="grpc health: exit 0 serving, 1 not serving, 2 unreachable")
+    add("status", help="instrument, versions, road map, rebuild state")
+    add("health", help="grpc health: exit 0 serving, 1 not serving, 2 unreachable")
 
-    ob = sub.add_parser("obstacles", help="list / add / remove / move / replace obstacles")
+    ob = add("obstacles", help="list / add / remove / move / replace obstacles")
     ob.add_argument("action", choices=["list", "add", "remove", "move", "replace"],
                     help="replace --file F: make the list exactly the file's, in one atomic update")
     ob.add_argument("names", nargs="*", help="obstacle names (remove, move)")
@@ -248,23 +261,23 @@ def build_parser() -> argparse.ArgumentParser:
     ob.add_argument("--request-id", help="idempotency key for retries")
     ob.add_argument("--probe", action="append", help="dry run: report whether this pose (a2=..,a4=..) becomes blocked")
 
-    ck = sub.add_parser("check", help="validate one drive command (exit 1 if refused)")
+    ck = add("check", help="validate one drive command (exit 1 if refused)")
     ck.add_argument("--from", dest="from_", required=True, help="start, e.g. a2=90,a4=-90")
     ck.add_argument("--to", required=True, help="target, e.g. a4=-60")
     ck.add_argument("--mode", default="simultaneous", choices=["simultaneous", "sequential", "linear"])
     ck.add_argument("--order", help="sequential axis order, e.g. a4,a2")
 
-    pl = sub.add_parser("plan", help="plan a verified path (exit 1 if none)")
+    pl = add("plan", help="plan a verified path (exit 1 if none)")
     pl.add_argument("--from", dest="from_", required=True, help="start angles (a2=..,a4=..) or h=..,k=..,l=..,e=..")
     pl.add_argument("--to", required=True, help="goal angles or h=..,k=..,l=..,e=..")
     pl.add_argument("--strategy", default="shortest", choices=["shortest", "clearance"])
     pl.add_argument("--export", choices=["nicos", "nomad", "sics", "csv"], help="print the drive script")
     pl.add_argument("--mode", choices=["simultaneous", "sequential", "linear"])
 
-    w = sub.add_parser("watch", help="stream status, obstacle and rebuild events (Ctrl-C ends)")
+    w = add("watch", help="stream status, obstacle and rebuild events (Ctrl-C ends)")
     w.add_argument("--count", type=int, default=0, help="stop after N events")
 
-    r = sub.add_parser("render", help="PNG of the configuration space")
+    r = add("render", help="PNG of the configuration space")
     r.add_argument("-o", "--output", required=True)
     r.add_argument("--from", dest="from_", help="draw the planned path from this pose")
     r.add_argument("--to", help="... to this pose")
