@@ -9,6 +9,11 @@
 #     -e TASGUARD_TOKEN_FILE=/run/secrets/tasguard-token tasguard:0.1.0
 
 # ---- build: the same command as the CI release build -----------------------------------
+# The release profile keeps line tables (debug = 1) for profiling and readable backtraces:
+# the binary is ~122 MB, nearly all of it DWARF. The image gets it without the DWARF (the
+# symbol table stays, so perf and panics still name functions): ~18 MB. The DWARF is kept in
+# this stage as /debug/tasguard.debug (linked by .gnu_debuglink); to profile or symbolise a
+# core dump, take it out with `docker build --target builder` and `docker cp`.
 FROM rust:1-slim-bookworm AS builder
 WORKDIR /src
 # Only what the build reads (deploy/Dockerfile.dockerignore keeps target/, .venv/ and .git/
@@ -23,7 +28,11 @@ RUN --mount=type=cache,target=/usr/local/cargo/registry \
     --mount=type=cache,target=/usr/local/cargo/git \
     --mount=type=cache,target=/src/target \
     cargo build --release --locked \
-    && install -D -m 0755 target/release/tasguard /out/usr/local/bin/tasguard \
+    && install -d /out/usr/local/bin /debug \
+    && objcopy --only-keep-debug target/release/tasguard /debug/tasguard.debug \
+    && objcopy --strip-debug --add-gnu-debuglink=/debug/tasguard.debug \
+       target/release/tasguard /out/usr/local/bin/tasguard \
+    && chmod 0755 /out/usr/local/bin/tasguard \
     && install -d -m 0750 /out/var/lib/tasguard
 
 # ---- runtime: glibc + libgcc, no shell, uid/gid 65532 ----------------------------------
