@@ -126,14 +126,29 @@ pub fn drive(
     Ok(cmd)
 }
 
+/// The core's outcome on the wire.
+pub fn pb_outcome(o: Outcome) -> pb::Outcome {
+    match o {
+        Outcome::Safe => pb::Outcome::Safe,
+        Outcome::Contact => pb::Outcome::Contact,
+        Outcome::StartInCollision => pb::Outcome::StartInCollision,
+    }
+}
+
+/// The wire's outcome as the core's (`None` for unspecified or unknown values).
+pub fn outcome_of(o: i32) -> Option<Outcome> {
+    match pb::Outcome::try_from(o) {
+        Ok(pb::Outcome::Safe) => Some(Outcome::Safe),
+        Ok(pb::Outcome::Contact) => Some(Outcome::Contact),
+        Ok(pb::Outcome::StartInCollision) => Some(Outcome::StartInCollision),
+        Ok(pb::Outcome::Unspecified) | Err(_) => None,
+    }
+}
+
 pub fn verdict(v: &Verdict) -> pb::Verdict {
     pb::Verdict {
         safe: v.safe(),
-        outcome: match v.outcome {
-            Outcome::Safe => pb::Outcome::Safe,
-            Outcome::Contact => pb::Outcome::Contact,
-            Outcome::StartInCollision => pb::Outcome::StartInCollision,
-        } as i32,
+        outcome: pb_outcome(v.outcome) as i32,
         reason: v.reason.clone(),
         contact: v.contact.as_ref().map(|c: &Contact| pb::Contact {
             time_s: c.time_s,
@@ -290,5 +305,26 @@ pub fn pb_obstacle(b: &BodyParams) -> pb::Obstacle {
         name: b.name.clone(),
         padding_m: b.padding_m,
         shape: Some(shape),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One vocabulary: the core's outcome names are the proto's enum names without the
+    /// prefix, in lower case, and the two mappings are inverse.
+    #[test]
+    fn outcome_names_are_the_protos() {
+        for o in [Outcome::Safe, Outcome::Contact, Outcome::StartInCollision] {
+            let wire = pb_outcome(o);
+            assert_eq!(
+                wire.as_str_name(),
+                format!("OUTCOME_{}", o.name().to_uppercase())
+            );
+            assert_eq!(outcome_of(wire as i32), Some(o));
+        }
+        assert_eq!(outcome_of(0), None);
+        assert_eq!(outcome_of(99), None);
     }
 }

@@ -181,12 +181,7 @@ impl Tally {
 }
 
 fn outcome_name(o: i32) -> &'static str {
-    match pb::Outcome::try_from(o) {
-        Ok(pb::Outcome::Safe) => "safe",
-        Ok(pb::Outcome::Contact) => "contact",
-        Ok(pb::Outcome::StartInCollision) => "startincollision",
-        _ => "unspecified",
-    }
+    crate::api::convert::outcome_of(o).map_or("unspecified", |o| o.name())
 }
 
 fn plan_name(o: i32) -> &'static str {
@@ -437,7 +432,7 @@ pub fn run_loadtest(a: LoadtestArgs) -> Result<i32, Failure> {
         let mut keep = Vec::with_capacity(generated);
         for r in reqs.drain(..) {
             match call(&mut c, &r).await {
-                Ok(o) if o == "startincollision" || o == "start_blocked" => {}
+                Ok(o) if o == "start_in_collision" || o == "start_blocked" => {}
                 _ => keep.push(r),
             }
         }

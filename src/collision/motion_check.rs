@@ -31,12 +31,13 @@ pub enum Outcome {
 }
 
 impl Outcome {
-    /// `safe`, `contact` or `startincollision` (CLI JSON, metric labels).
+    /// `safe`, `contact` or `start_in_collision`: the proto's words (`OUTCOME_SAFE`, ...), for
+    /// the CLI's JSON, metric labels and the load test (`api::convert` tests that they match).
     pub fn name(self) -> &'static str {
         match self {
             Outcome::Safe => "safe",
             Outcome::Contact => "contact",
-            Outcome::StartInCollision => "startincollision",
+            Outcome::StartInCollision => "start_in_collision",
         }
     }
 }

@@ -124,7 +124,7 @@ impl Metrics {
         let verdicts = Family::<OutcomeLabels, Counter>::default();
         r.register(
             "tasguard_verdicts",
-            "ValidateMove(s) verdicts by outcome (safe, contact, startincollision)",
+            "ValidateMove(s) verdicts by outcome (safe, contact, start_in_collision)",
             verdicts.clone(),
         );
         let plans = Family::<OutcomeLabels, Counter>::default();
@@ -259,7 +259,7 @@ impl Metrics {
 }
 
 impl Recorder for Metrics {
-    /// One verdict (`safe`, `contact`, `startincollision`).
+    /// One verdict (`safe`, `contact`, `start_in_collision`).
     fn verdict(&self, outcome: &'static str) {
         self.verdicts
             .get_or_create(&OutcomeLabels { outcome })

@@ -329,7 +329,7 @@ async fn loadtest_smoke_reports_json() {
             // The mix is realistic: both safe moves and refused ones.
             assert!(r["outcomes"]["safe"].as_u64().unwrap_or(0) > 0, "{r}");
             // Start poses that collide were dropped from the mix before the run.
-            assert!(r["outcomes"].get("startincollision").is_none(), "{r}");
+            assert!(r["outcomes"].get("start_in_collision").is_none(), "{r}");
             assert_eq!(r["mix"]["generated"], 512);
             assert!(r["mix"]["dropped_start_in_collision"].as_u64().unwrap() > 0);
             assert_eq!(r["concurrency"], 2);
