@@ -63,6 +63,13 @@ pub struct LoadtestArgs {
     /// both run on one machine.
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
+    /// MonitorMotion streams to run beside the load (see `loadtest_monitor`); their
+    /// per-sample figures are reported under `monitor`.
+    #[arg(long, default_value_t = 0)]
+    pub monitors: usize,
+    /// Samples per second on each monitor stream.
+    #[arg(long, default_value_t = 20.0)]
+    pub monitor_rate: f64,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -399,6 +406,12 @@ pub fn run_loadtest(a: LoadtestArgs) -> Result<i32, Failure> {
             return Err(Failure::input("rate", "must be > 0 calls/s"));
         }
     }
+    if a.monitors > 1024 || !(a.monitor_rate.is_finite() && a.monitor_rate > 0.0) {
+        return Err(Failure::input(
+            "monitors",
+            "at most 1024 streams, --monitor-rate > 0 samples/s",
+        ));
+    }
     if a.threads == 0 || a.threads > 256 {
         return Err(Failure::input("threads", "must be 1..256"));
     }
@@ -415,6 +428,7 @@ pub fn run_loadtest(a: LoadtestArgs) -> Result<i32, Failure> {
         a.target.clone(),
         a.rate,
     );
+    let (monitors, monitor_rate) = (a.monitors, a.monitor_rate);
     let report = rt.block_on(async move {
         let mut channels = Vec::new();
         for _ in 0..connections {
@@ -461,6 +475,26 @@ pub fn run_loadtest(a: LoadtestArgs) -> Result<i32, Failure> {
                 tokio::spawn(worker(c, reqs.clone(), w * 61, period, measure_from, until))
             });
         }
+        let watchers: Vec<_> = (0..monitors)
+            .map(|k| {
+                let start =
+                    t0 + Duration::from_secs_f64(k as f64 / (monitors as f64 * monitor_rate));
+                tokio::spawn(super::loadtest_monitor::monitor_worker(
+                    channels[k % connections].clone(),
+                    monitor_rate,
+                    start,
+                    measure_from,
+                    until,
+                ))
+            })
+            .collect();
+        let mut watched = super::loadtest_monitor::MonitorTally::default();
+        for w in watchers {
+            watched.merge(
+                w.await
+                    .map_err(|e| Failure::input("loadtest", e.to_string()))?,
+            );
+        }
         let mut all = Tally::default();
         for t in tasks {
             all.merge(
@@ -469,9 +503,10 @@ pub fn run_loadtest(a: LoadtestArgs) -> Result<i32, Failure> {
             );
         }
         let measured = until.min(Instant::now()) - measure_from.min(until);
-        Ok::<_, Failure>((all, measured.as_secs_f64(), generated, dropped))
+        Ok::<_, Failure>((all, measured.as_secs_f64(), generated, dropped, watched))
     })?;
-    let (mut tally, measured_s, generated, dropped) = report;
+    let (mut tally, measured_s, generated, dropped, watched) = report;
+    let monitor_errors = watched.errors.len();
     tally.latencies.sort_unstable();
     let n = tally.latencies.len();
     let errors: u64 = tally.errors.values().sum();
@@ -481,7 +516,7 @@ pub fn run_loadtest(a: LoadtestArgs) -> Result<i32, Failure> {
         tally.latencies.iter().map(|d| d.as_secs_f64()).sum::<f64>() / n as f64 * 1e3
     };
     let l = &tally.latencies;
-    let out = json!({
+    let mut out = json!({
         "rpc": format!("{:?}", a.rpc).to_lowercase(),
         "target": a.target,
         "concurrency": concurrency,
@@ -504,6 +539,9 @@ pub fn run_loadtest(a: LoadtestArgs) -> Result<i32, Failure> {
             "mean": mean_ms,
         },
     });
+    if monitors > 0 {
+        out["monitor"] = super::loadtest_monitor::report(watched, monitors, monitor_rate);
+    }
     if a.json {
         println!("{out}");
     } else {
@@ -521,7 +559,23 @@ pub fn run_loadtest(a: LoadtestArgs) -> Result<i32, Failure> {
             out["latency_ms"]["max"].as_f64().unwrap_or(0.0),
         );
     }
-    Ok(if errors == 0 && n > 0 { 0 } else { 1 })
+    if monitors > 0 && !a.json {
+        let m = &out["monitor"];
+        println!(
+            "monitor x{monitors} at {monitor_rate} Hz: {} samples, {} STOP, errors {}, server ms p50 {:.3} p99 {:.3} max {:.3}",
+            m["samples"],
+            m["stops"],
+            monitor_errors,
+            m["server_ms"]["p50"].as_f64().unwrap_or(0.0),
+            m["server_ms"]["p99"].as_f64().unwrap_or(0.0),
+            m["server_ms"]["max"].as_f64().unwrap_or(0.0),
+        );
+    }
+    Ok(if errors == 0 && n > 0 && monitor_errors == 0 {
+        0
+    } else {
+        1
+    })
 }
 
 #[cfg(test)]

@@ -11,6 +11,7 @@ mod check;
 mod cspace;
 mod import;
 mod loadtest;
+mod loadtest_monitor;
 mod map;
 mod output;
 mod plan;

@@ -10,9 +10,10 @@ import functools
 import json
 import os
 import sys
+import time
 from typing import Any, Dict, List, Optional
 
-from .client import GuardClient
+from .client import AXES, GuardClient
 from .errors import GuardError, InvalidArgument, Unreachable
 from .types import to_jsonable
 
@@ -212,6 +213,63 @@ def cmd_watch(c: GuardClient, args) -> int:
     return EXIT_OK
 
 
+SAMPLE_KEYS = {"t_s", "a1", "a2", "a3", "a4", "a5", "a6", "v", "moving"}
+
+
+def load_samples(path: str) -> List[Dict[str, Any]]:
+    """samples.jsonl: one {"t_s": .., "a1": .., ..., "a6": .., "v": {"a4": ..}, "moving": [..]} a line."""
+    out = []
+    with open(path, encoding="utf-8") as f:
+        for n, line in enumerate(f, 1):
+            if not line.strip():
+                continue
+            try:
+                s = json.loads(line)
+            except json.JSONDecodeError as e:
+                raise GuardError(f"{path}:{n}: not JSON: {e.msg}") from None
+            if not isinstance(s, dict) or "t_s" not in s:
+                raise GuardError(f"{path}:{n}: expected an object with t_s")
+            unknown = sorted(set(s) - SAMPLE_KEYS)
+            if unknown:
+                raise GuardError(f"{path}:{n}: unknown key '{unknown[0]}' (use t_s, a1..a6, v, moving)")
+            out.append(s)
+    return out
+
+
+def cmd_monitor(c: GuardClient, args) -> int:
+    from google.protobuf import json_format
+
+    from .v1 import guard_pb2 as pb
+    samples = load_samples(args.from_file)
+    command = None
+    if args.command_file:
+        with open(args.command_file, encoding="utf-8") as f:
+            try:
+                command = json_format.Parse(f.read(), pb.DriveCommand())
+            except json_format.ParseError as e:
+                raise GuardError(f"{args.command_file}: not a DriveCommand in proto JSON: {e}") from None
+    stopped = False
+    t_wall, t_first = time.monotonic(), samples[0]["t_s"] if samples else 0.0
+    with c.monitor(command=command, answer_timeout_s=max(0.3, args.timeout)) as m:
+        for s in samples:
+            if not args.no_pace:
+                wait = (s["t_s"] - t_first) - (time.monotonic() - t_wall)
+                if wait > 0:
+                    time.sleep(wait)
+            angles = {a: s[a] for a in AXES if a in s}
+            a = m.sample(s["t_s"], angles, s.get("v"), s.get("moving", ()))
+            stopped = stopped or a.stop
+            if args.json:
+                print(json.dumps(to_jsonable(a), sort_keys=True), flush=True)
+            else:
+                ttc = "none" if a.time_to_contact_s is None else f"{a.time_to_contact_s:.2f} s"
+                print(f"t={a.t_s:.3f} {a.advice} contact in {ttc}, margin {a.stopping_margin_s:.2f} s: "
+                      f"{a.reason}", flush=True)
+            if a.cause in ("stream_broken", "no_answer"):
+                break
+    return EXIT_NO if stopped else EXIT_OK
+
+
 def cmd_render(c: GuardClient, args) -> int:
     png = c.render_config_space(parse_pose(args.from_, "--from") if args.from_ else None,
                                 parse_pose(args.to, "--to") if args.to else None,
@@ -277,6 +335,10 @@ def build_parser() -> argparse.ArgumentParser:
     w = add("watch", help="stream status, obstacle and rebuild events (Ctrl-C ends)")
     w.add_argument("--count", type=int, default=0, help="stop after N events")
 
+    mo = add("monitor", help="replay a recorded move through MonitorMotion (exit 1 on STOP)")
+    mo.add_argument("--from-file", required=True, help="samples.jsonl: one sample a line")
+    mo.add_argument("--command-file", help="cmd.json: the DriveCommand being driven, in proto JSON")
+    mo.add_argument("--no-pace", action="store_true", help="as fast as possible (default: paced by t_s)")
     r = add("render", help="PNG of the configuration space")
     r.add_argument("-o", "--output", required=True)
     r.add_argument("--from", dest="from_", help="draw the planned path from this pose")
@@ -287,7 +349,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 COMMANDS = {"status": cmd_status, "health": cmd_health, "obstacles": cmd_obstacles, "check": cmd_check,
-            "plan": cmd_plan, "watch": cmd_watch, "render": cmd_render}
+            "plan": cmd_plan, "watch": cmd_watch, "render": cmd_render, "monitor": cmd_monitor}
 
 
 def main(argv: Optional[List[str]] = None) -> int:

@@ -3,11 +3,13 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import asdict
 from typing import Any, Dict, Iterable, Iterator, List, Mapping, Optional, Sequence, Union
 
 import grpc
 
 from . import types as t
+from .monitor import Monitor
 from .errors import GuardError, InvalidArgument, Unavailable, Unreachable, from_rpc_error
 from .v1 import guard_pb2 as pb
 from .v1 import guard_pb2_grpc as pb_grpc
@@ -564,6 +566,32 @@ class GuardClient:
         """Status first, then obstacle changes and rebuild events. No deadline unless ``timeout_s``."""
         call = self._stub.WatchEvents(pb.WatchEventsRequest(), timeout=timeout_s, metadata=self._metadata())
         return EventStream(call, self.target)
+
+    def monitor(self, command: Optional[Mapping[str, Any]] = None, versions: Optional[t.Versions] = None,
+                start_t_s: Optional[float] = None, samples: Optional[Iterable[Any]] = None,
+                answer_timeout_s: float = 0.3) -> Monitor:
+        """Opens a MonitorMotion stream for one move (see :mod:`tasguard.monitor`).
+
+        ``command``: the drive command being executed, as validated: a dict with ``start``,
+        ``target`` and optionally ``mode``, ``order``, ``speeds``, ``ignore_acceleration`` (or a
+        ``pb.DriveCommand``). ``versions``: the verdict's versions. ``start_t_s``: client time the
+        move started (default: the first sample's). No deadline: the stream lasts the move.
+        """
+        start = None
+        if command is not None or versions is not None or start_t_s is not None:
+            start = pb.MonitorStart()
+            if isinstance(command, pb.DriveCommand):
+                start.command.CopyFrom(command)
+            elif command is not None:
+                c = dict(command)
+                start.command.CopyFrom(drive_command(c.pop("start", None), c.pop("target", None),
+                                                     where="start.command", **c))
+            if versions is not None:
+                start.versions.CopyFrom(pb.Versions(**asdict(versions)))
+            if start_t_s is not None:
+                start.start_t_s = float(start_t_s)
+        return Monitor(self._stub, self._metadata(), self.target, start=start, samples=samples,
+                       answer_timeout_s=answer_timeout_s)
 
     def render_config_space(self, path_from: Optional[Mapping[str, float]] = None,
                             path_to: Optional[Mapping[str, float]] = None, width_px: Optional[int] = None,
