@@ -147,12 +147,13 @@ def server_quantiles(before, after):
     return {"count": total, "upper_bound_ms": q}
 
 
-def loadtest(d, rpc, concurrency, duration, warmup=1.0, threads=2, rate=None):
+def loadtest(d, rpc, concurrency, duration, warmup=1.0, threads=2, rate=None, monitors=0):
     before = buckets(d.metrics(), METHOD[rpc])
     r = subprocess.run([BIN, "loadtest", "--target", f"127.0.0.1:{d.port}", "--rpc", rpc,
                         "--concurrency", str(concurrency), "--duration", str(duration),
                         "--warmup", str(warmup), "--threads", str(threads), "--json"]
-                       + (["--rate", str(rate)] if rate else []),
+                       + (["--rate", str(rate)] if rate else [])
+                       + (["--monitors", str(monitors), "--monitor-rate", "20"] if monitors else []),
                        capture_output=True, text=True, env=dict(os.environ, TASGUARD_TOKEN=""))
     if r.returncode not in (0, 1):
         raise SystemExit(f"loadtest {rpc} failed: {r.stderr}")
@@ -182,6 +183,8 @@ def main():
             "validate_c8": loadtest(d, "validate", 8, dur),
             "validate_c4": loadtest(d, "validate", 4, dur),
             "validate_c8_rate10k": loadtest(d, "validate", 8, dur, rate=10000),
+            # 10 MonitorMotion streams at 20 Hz while ValidateMove load runs (issue 15).
+            "monitor_x10_validate_c8_rate5k": loadtest(d, "validate", 8, dur, rate=5000, monitors=10),
             "plan_c8": loadtest(d, "plan", 8, dur),
             "evaluate_c4": loadtest(d, "evaluate", 4, dur),
             "update_to_serving": loadtest(d, "update", 1, dur),
