@@ -44,18 +44,20 @@ pub fn run_cspace(a: CspaceArgs) -> Result<i32, Failure> {
     if let (Some(f), Some(t)) = (&a.path_from, &a.path_to) {
         let start = full_pose(&inst, &parse_angles(&inst, "path_from", f)?);
         let goal = full_pose(&inst, &parse_angles(&inst, "path_to", t)?);
-        let out = plan(&checker, &map, &PlanRequest::new(start, goal));
+        let req = PlanRequest::new(start, goal);
+        let out = plan(&checker, &map, &req);
         if let PlanOutcome::OutOfLimits { field, message } = &out {
             return Err(InputError::new(field.clone(), message.clone()).into());
         }
-        path_found = Some(out);
+        path_found = Some((req, out));
     }
     if a.png.is_some() || a.svg.is_some() {
-        let wp = path_found
-            .as_ref()
-            .and_then(|o| o.found())
-            .map(|p| p.waypoints.as_slice());
-        let svg = crate::render::cspace_svg(&map, wp, (1000, 620))
+        // The driven trace, not the chords between the waypoints.
+        let trace = path_found.as_ref().and_then(|(req, o)| {
+            o.found()
+                .map(|p| crate::planner::driven_trace(&checker, &map, req, &p.waypoints))
+        });
+        let svg = crate::render::cspace_svg(&map, trace.as_deref(), (1000, 620))
             .map_err(|e| InputError::new("svg", e))?;
         write_picture(&svg, a.svg.as_deref(), a.png.as_deref())?;
     }
@@ -67,7 +69,7 @@ pub fn run_cspace(a: CspaceArgs) -> Result<i32, Failure> {
         "y0_deg": g.spec.y0_deg, "dy_deg": g.spec.dy_deg, "ny": g.spec.ny,
         "cells": {"free": g.count(Cell::Free), "collision": g.count(Cell::Collision), "out_of_limits": g.count(Cell::OutOfLimits)},
         "regions": map.roadmap.region_count(),
-        "path": path_found.as_ref().map(|o| json!({"found": o.found().is_some(), "reason": o.reason(),
+        "path": path_found.as_ref().map(|(_, o)| json!({"found": o.found().is_some(), "reason": o.reason(),
             "length_deg": o.found().map(|p| p.length_deg)})),
         "contours": s.contours, "segments": s.segments, "voronoi_vertices": s.voronoi_vertices,
         "voronoi_edges": s.voronoi_edges, "graph_nodes": s.graph_nodes, "graph_edges": s.graph_edges,

@@ -4,6 +4,7 @@
 pub mod motion;
 pub mod motion_check;
 pub mod state_check;
+pub mod trace;
 pub mod trajectory;
 
 pub use motion::Motion;
@@ -11,4 +12,5 @@ pub use motion_check::{
     check_batch, check_motion, check_path, Contact, MotionError, Outcome, Verdict,
 };
 pub use state_check::{Clearance, LimitViolation, PoseReport, Scratch, StateChecker};
+pub use trace::PlaneTrace;
 pub use trajectory::{DriveCommand, MotionMode, Trajectory};

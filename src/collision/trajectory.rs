@@ -55,14 +55,14 @@ impl DriveCommand {
 /// Distance-time profile of a move of length `dist` (deg) at peak speed `v` (deg/s) and
 /// acceleration `a` (deg/s², `None` = infinite).
 #[derive(Copy, Clone, Debug, PartialEq)]
-struct Profile {
-    dist: f64,
+pub(super) struct Profile {
+    pub(super) dist: f64,
     v: f64,
-    a: Option<f64>,
+    pub(super) a: Option<f64>,
     /// Time to accelerate to the peak speed reached.
-    t_ramp: f64,
-    v_peak: f64,
-    duration: f64,
+    pub(super) t_ramp: f64,
+    pub(super) v_peak: f64,
+    pub(super) duration: f64,
 }
 
 impl Profile {
@@ -134,15 +134,15 @@ impl Profile {
 
 /// One axis' path: `start + delta · covered(t - t0) / reference.dist`.
 #[derive(Copy, Clone, Debug, PartialEq)]
-struct AxisPath {
-    start: f64,
-    delta: f64,
-    t0: f64,
-    reference: Profile,
+pub(super) struct AxisPath {
+    pub(super) start: f64,
+    pub(super) delta: f64,
+    pub(super) t0: f64,
+    pub(super) reference: Profile,
 }
 
 impl AxisPath {
-    fn at(&self, t: f64) -> f64 {
+    pub(super) fn at(&self, t: f64) -> f64 {
         if self.delta == 0.0 || self.reference.dist == 0.0 {
             return self.start;
         }
@@ -172,7 +172,7 @@ impl AxisPath {
 /// The motion of all six axes over time.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Trajectory {
-    paths: [AxisPath; 6],
+    pub(super) paths: [AxisPath; 6],
     duration_s: f64,
 }
 

@@ -174,7 +174,6 @@ impl Guard {
             None => self.snapshot(),
         };
         let inst = &s.instrument;
-        let (x, y) = inst.params.kinematics.fixed.plane_axes();
         let evaluations = targets
             .par_iter()
             .map(|target| {
@@ -189,21 +188,24 @@ impl Guard {
                     }
                     Err(err) => e.reason = err.to_string(),
                 }
-                if e.safe_directly {
-                    e.reachable = true;
-                    e.path_travel_time_s = e.direct_travel_time_s;
-                    e.path_length_deg =
-                        (target.get(x) - current.get(x)).hypot(target.get(y) - current.get(y));
-                } else if let Some(m) = &mapped {
+                if let Some(m) = &mapped {
+                    // The same planner as PlanPath: its direct-move decision (on the driven
+                    // trace), waypoints, times and trace lengths.
                     let mut req = PlanRequest::new(current, *target);
                     req.mode = mode.clone();
                     let out = m.plan(&req);
-                    e.reason = out.reason();
                     if let Some(p) = out.found() {
                         e.reachable = true;
                         e.path_travel_time_s = p.travel_time_s;
                         e.path_length_deg = p.length_deg;
                     }
+                    if !e.safe_directly || out.found().is_none() {
+                        e.reason = out.reason();
+                    }
+                } else if e.safe_directly {
+                    e.reachable = true;
+                    e.path_travel_time_s = e.direct_travel_time_s;
+                    e.path_length_deg = crate::planner::trace_length_deg(inst, &cmd);
                 }
                 e
             })
@@ -216,7 +218,7 @@ impl Guard {
     }
 
     /// The configuration plane with the road map as a PNG of `size` pixels, with the planned
-    /// path between `path` (start, goal) drawn when given and found.
+    /// path between `path` (start, goal) drawn (its driven trace) when given and found.
     pub fn render_cspace(
         &self,
         path: Option<(Pose, Pose)>,
@@ -224,12 +226,14 @@ impl Guard {
         wait: Duration,
     ) -> Result<(Vec<u8>, Versions), EngineError> {
         let m = self.mapped(wait)?;
-        let waypoints = path.and_then(|(a, b)| {
-            m.plan(&PlanRequest::new(a, b))
-                .found()
-                .map(|p| p.waypoints.clone())
+        // The driven trace of the planned path, not the chords between its waypoints.
+        let trace = path.and_then(|(a, b)| {
+            let req = PlanRequest::new(a, b);
+            m.plan(&req).found().map(|p| {
+                crate::planner::driven_trace(&m.snapshot.checker, &m.map.map, &req, &p.waypoints)
+            })
         });
-        let svg = crate::render::cspace_svg(&m.map.map, waypoints.as_deref(), size)
+        let svg = crate::render::cspace_svg(&m.map.map, trace.as_deref(), size)
             .map_err(EngineError::Internal)?;
         let png = crate::render::svg_to_png(&svg).map_err(EngineError::Internal)?;
         Ok((png, m.versions()))

@@ -6,9 +6,16 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use crate::collision::{check_motion, DriveCommand, MotionMode, StateChecker, Verdict};
+mod corridor;
+mod route;
+
+pub use corridor::Corridor;
+
+use crate::collision::{
+    check_motion, DriveCommand, MotionMode, PlaneTrace, StateChecker, Trajectory, Verdict,
+};
 use crate::cspace::{Grid, PlaneSpec};
-use crate::model::{Axis, Pose};
+use crate::model::{Axis, Instrument, Pose};
 use crate::roadmap::{self, Cost, Roadmap, RoadmapError};
 
 /// Which path to prefer.
@@ -98,13 +105,14 @@ pub struct PlannedPath {
     pub waypoints: Vec<Pose>,
     /// True when the answer is the direct move.
     pub direct: bool,
-    /// Length in the configuration plane, degrees.
+    /// Length of the driven plane trace (the dog-legs the motors really follow), degrees.
     pub length_deg: f64,
     /// Sum of the segments' motion durations, seconds.
     pub travel_time_s: f64,
     /// Smallest body distance along the verified motions, metres.
     pub min_clearance_m: f64,
-    /// Smallest distance of the path to the forbidden region in the plane, degrees.
+    /// Smallest distance of the driven plane trace of the whole path to the forbidden region
+    /// (the map's cell squares), degrees; a lower bound within 0.1 cell.
     pub min_clearance_deg: f64,
 }
 
@@ -160,22 +168,12 @@ const MAX_SPLIT_DEPTH: u32 = 6;
 
 struct Ctx<'a> {
     checker: &'a StateChecker,
-    map: &'a PlannerMap,
-    req: &'a PlanRequest,
-    min_clearance_deg: f64,
+    cor: Corridor<'a>,
 }
 
 impl Ctx<'_> {
-    fn pose(&self, p: [f64; 2]) -> Pose {
-        self.map.spec().pose_at(p[0], p[1])
-    }
-
     fn sweep(&self, a: &Pose, b: &Pose) -> Verdict {
-        let mut cmd = DriveCommand::to_pose(*a, b);
-        cmd.mode = self.req.mode.clone();
-        cmd.speeds = self.req.speeds;
-        cmd.use_acceleration = self.req.use_acceleration;
-        match check_motion(self.checker, &cmd) {
+        match check_motion(self.checker, &self.cor.command(a, b)) {
             Ok(v) => v,
             Err(e) => Verdict {
                 outcome: crate::collision::Outcome::Contact,
@@ -192,21 +190,10 @@ impl Ctx<'_> {
         }
     }
 
-    /// The plane clearance a straight segment must keep: the configured minimum, or what its
-    /// ends have if they are closer.
-    fn plane_ok(&self, a: [f64; 2], b: [f64; 2]) -> bool {
-        let rm = &self.map.roadmap;
-        let need = self
-            .min_clearance_deg
-            .min(rm.clearance_at(a[0], a[1]))
-            .min(rm.clearance_at(b[0], b[1]));
-        rm.clears_along(a, b, need)
-    }
-
     /// Verifies a -> b in the motor mode, splitting it at midpoints (in the plane) where the
-    /// real motion leaves the safe corridor. Appends the verified poses after `a`.
+    /// real motion fails the sweep check. Appends the verified poses after `a`.
     fn verify(&self, a: [f64; 2], b: [f64; 2], depth: u32, out: &mut Vec<(Pose, Verdict)>) -> bool {
-        let (pa, pb) = (self.pose(a), self.pose(b));
+        let (pa, pb) = (self.cor.pose(a), self.cor.pose(b));
         let v = self.sweep(&pa, &pb);
         if v.safe() {
             out.push((pb, v));
@@ -254,31 +241,42 @@ pub fn plan(checker: &StateChecker, map: &PlannerMap, req: &PlanRequest) -> Plan
             return o;
         }
     }
+    let cor = Corridor::new(checker, map, req);
+    if let Err(e) = Trajectory::new(checker.instrument(), &cor.command(&req.start, &req.goal)) {
+        return PlanOutcome::OutOfLimits {
+            field: e.field,
+            message: e.message,
+        };
+    }
     if let Some(r) = blocked(checker, &req.start) {
         return PlanOutcome::StartBlocked(format!("start {r}"));
     }
     if let Some(r) = blocked(checker, &req.goal) {
         return PlanOutcome::GoalBlocked(format!("goal {r}"));
     }
-    let ctx = Ctx {
-        checker,
-        map,
-        req,
-        min_clearance_deg: checker.instrument().params.cspace.min_clearance_deg,
-    };
+    let ctx = Ctx { checker, cor };
+    let cor = &ctx.cor;
+    let required = checker.instrument().params.cspace.min_clearance_deg;
     let (s, g) = (map.plane_of(&req.start), map.plane_of(&req.goal));
+    let end_need = |p: [f64; 2], q: [f64; 2]| {
+        required.min(cor.clearance(p)).min(cor.clearance(q)) - cor.slack_deg
+    };
 
-    // 1. The direct move, if it is safe and keeps the plane clearance.
+    // 1. The direct move, if it is safe and its driven trace keeps the plane clearance.
     let direct = ctx.sweep(&req.start, &req.goal);
-    if direct.safe() && (req.strategy == Strategy::Shortest && ctx.plane_ok(s, g)) {
-        return PlanOutcome::Found(PlannedPath {
-            waypoints: vec![req.start, req.goal],
-            direct: true,
-            length_deg: (g[0] - s[0]).hypot(g[1] - s[1]),
-            travel_time_s: direct.duration_s,
-            min_clearance_m: direct.min_clearance_m,
-            min_clearance_deg: map.roadmap.min_clearance_along(s, g),
-        });
+    if direct.safe() && req.strategy == Strategy::Shortest {
+        if let Some(t) = cor.trace_poses(&req.start, &req.goal) {
+            if cor.trace_keeps(&t, end_need(s, g)) {
+                return PlanOutcome::Found(PlannedPath {
+                    waypoints: vec![req.start, req.goal],
+                    direct: true,
+                    length_deg: t.length_deg(),
+                    travel_time_s: direct.duration_s,
+                    min_clearance_m: direct.min_clearance_m,
+                    min_clearance_deg: cor.trace_clearance(&t),
+                });
+            }
+        }
     }
 
     // 2. Same free region?
@@ -297,43 +295,50 @@ pub fn plan(checker: &StateChecker, map: &PlannerMap, req: &PlanRequest) -> Plan
     }
     let region = rs.unwrap_or(0);
 
-    // 3. Retract: the nearest road-map node reachable by a verified straight move, preferring
-    //    moves that keep the plane clearance, else any free one.
+    // 3. Retract: the nearest road-map node reachable by a verified move whose driven trace
+    //    keeps the plane clearance; else one whose chord keeps it (waypoints are inserted on
+    //    it later); else any whose chord stays free.
     let retract = |p: [f64; 2]| {
         let candidates: Vec<_> = rm
             .nearest_nodes(p[0], p[1], RETRACT_CANDIDATES)
             .into_iter()
             .filter(|n| rm.node_region(*n) == Some(region))
             .collect();
-        let reach = |n: &petgraph::graph::NodeIndex, strict: bool| {
+        let at = |n: &petgraph::graph::NodeIndex| {
             let w = rm.node(*n).expect("node");
-            let q = [w.x_deg, w.y_deg];
-            let plane = if strict {
-                ctx.plane_ok(p, q)
-            } else {
-                rm.clears_along(p, q, 0.0)
-            };
-            plane && ctx.verify(p, q, 2, &mut Vec::new())
+            [w.x_deg, w.y_deg]
         };
-        candidates
-            .iter()
-            .find(|n| reach(n, true))
-            .or_else(|| candidates.iter().find(|n| reach(n, false)))
-            .copied()
+        let tiers: [&dyn Fn([f64; 2]) -> bool; 3] = [
+            &|q| cor.keeps(p, q, end_need(p, q)),
+            &|q| cor.chord_keeps(p, q, end_need(p, q)),
+            &|q| cor.chord_keeps(p, q, 0.0),
+        ];
+        tiers.iter().find_map(|ok| {
+            candidates
+                .iter()
+                .find(|n| ok(at(n)) && ctx.verify(p, at(n), 2, &mut Vec::new()))
+                .copied()
+        })
     };
     let (Some(entry), Some(exit)) = (retract(s), retract(g)) else {
         return PlanOutcome::NoPath(
             "the road map cannot be reached from the start or the goal by a verified move".into(),
         );
     };
-    let cost = match req.strategy {
-        Strategy::Shortest => Cost::Time,
-        Strategy::Clearance => Cost::Clearance {
-            min_clearance_deg: 0.0,
-            weight: 4.0,
+    // 4. A* at the request's speeds, on edges that keep the configured clearance, or if no
+    //    route does, what the widest route keeps.
+    let Some(widest) = rm.widest_bottleneck(entry, exit) else {
+        return PlanOutcome::NoPath("start and goal are not joined by the road map".into());
+    };
+    let floor = required.min(widest);
+    let cost = Cost::Berth {
+        floor_deg: floor,
+        weight: match req.strategy {
+            Strategy::Shortest => 0.0,
+            Strategy::Clearance => 4.0,
         },
     };
-    let Some(nodes) = rm.shortest_path(entry, exit, cost) else {
+    let Some(nodes) = rm.shortest_path_paced(entry, exit, cost, cor.pace()) else {
         return PlanOutcome::NoPath("start and goal are not joined by the road map".into());
     };
     let mut pts = vec![s];
@@ -344,24 +349,21 @@ pub fn plan(checker: &StateChecker, map: &PlannerMap, req: &PlanRequest) -> Plan
     pts.push(g);
     pts.dedup();
 
-    // 4. Shortcut (shortest only): greedily the farthest point the plane corridor allows.
-    if req.strategy == Strategy::Shortest {
-        let mut short = vec![pts[0]];
-        let mut i = 0;
-        while i + 1 < pts.len() {
-            let j = (i + 1..pts.len())
-                .rev()
-                .find(|&j| j == i + 1 || ctx.plane_ok(pts[i], pts[j]))
-                .unwrap_or(i + 1);
-            short.push(pts[j]);
-            i = j;
-        }
-        pts = short;
-    }
+    // 5. Shortcuts and inserted waypoints, on the driven trace (see `route`).
+    let chord: Vec<f64> = pts
+        .windows(2)
+        .map(|w| rm.min_clearance_along(w[0], w[1]))
+        .collect();
+    let need = route::Need {
+        required_deg: required,
+        strategy: req.strategy,
+        slack_deg: cor.slack_deg,
+    };
+    let pts = route::shorten(cor, &pts, &chord, need);
 
-    // 5. Verify every segment in the motor mode (start and goal poses exactly as given).
+    // 6. Verify every segment in the motor mode (start and goal poses exactly as given).
     let mut verified: Vec<(Pose, Verdict)> = Vec::new();
-    let start_plane = ctx.pose(s);
+    let start_plane = cor.pose(s);
     if start_plane != req.start {
         let v = ctx.sweep(&req.start, &start_plane);
         if !v.safe() {
@@ -380,7 +382,7 @@ pub fn plan(checker: &StateChecker, map: &PlannerMap, req: &PlanRequest) -> Plan
             ));
         }
     }
-    let goal_plane = ctx.pose(g);
+    let goal_plane = cor.pose(g);
     if goal_plane != req.goal {
         let v = ctx.sweep(&goal_plane, &req.goal);
         if !v.safe() {
@@ -393,24 +395,48 @@ pub fn plan(checker: &StateChecker, map: &PlannerMap, req: &PlanRequest) -> Plan
     }
     let mut waypoints = vec![req.start];
     waypoints.extend(verified.iter().map(|(p, _)| *p));
-    let plane: Vec<[f64; 2]> = waypoints.iter().map(|q| map.plane_of(q)).collect();
+    let traces: Vec<PlaneTrace> = waypoints
+        .windows(2)
+        .filter_map(|w| cor.trace_poses(&w[0], &w[1]))
+        .collect();
     PlanOutcome::Found(PlannedPath {
-        length_deg: plane
-            .windows(2)
-            .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
-            .sum(),
+        length_deg: traces.iter().map(PlaneTrace::length_deg).sum(),
         travel_time_s: verified.iter().map(|(_, v)| v.duration_s).sum(),
         min_clearance_m: verified
             .iter()
             .map(|(_, v)| v.min_clearance_m)
             .fold(f64::INFINITY, f64::min),
-        min_clearance_deg: plane
-            .windows(2)
-            .map(|w| rm.min_clearance_along(w[0], w[1]))
+        min_clearance_deg: traces
+            .iter()
+            .map(|t| cor.trace_clearance(t))
             .fold(f64::INFINITY, f64::min),
         waypoints,
         direct: false,
     })
+}
+
+/// Length of the driven plane trace of one drive command (the plane of the instrument's
+/// fixed k), degrees; 0 for a command the trajectory model refuses.
+pub fn trace_length_deg(inst: &Instrument, cmd: &DriveCommand) -> f64 {
+    let spec = PlaneSpec::for_instrument(inst, 1.0, 1.0);
+    Trajectory::new(inst, cmd).map_or(0.0, |t| {
+        t.plane_trace(spec.x_axis, spec.y_axis, 1e-3).length_deg()
+    })
+}
+
+/// The driven plane trace of a planned path as plane poses (for pictures: straight lines
+/// between these poses follow the motion the motors drive, not the chords).
+pub fn driven_trace(
+    checker: &StateChecker,
+    map: &PlannerMap,
+    req: &PlanRequest,
+    waypoints: &[Pose],
+) -> Vec<Pose> {
+    let cor = Corridor::new(checker, map, req);
+    cor.path_trace(waypoints)
+        .into_iter()
+        .map(|p| cor.pose(p))
+        .collect()
 }
 
 /// Axis names of the plane (for output).

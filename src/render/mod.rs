@@ -21,22 +21,88 @@ const LIMITS: RGBColor = RGBColor(150, 150, 160);
 const ROAD: RGBColor = RGBColor(40, 90, 200);
 const PATH: RGBColor = RGBColor(20, 150, 60);
 
-/// The configuration plane with the road map and, optionally, a path (SVG text).
+/// A line drawn over the configuration plane: plane points (x, y), motor degrees.
+#[derive(Clone, Debug)]
+pub struct Overlay {
+    pub points: Vec<[f64; 2]>,
+    /// RGB.
+    pub colour: [u8; 3],
+    pub width: u32,
+    /// Dots at these points (e.g. the waypoints, where the motors stop).
+    pub dots: Vec<[f64; 2]>,
+    /// Legend entry.
+    pub label: Option<String>,
+}
+
+/// What [`cspace_picture_svg`] draws.
+#[derive(Clone, Debug)]
+pub struct Picture {
+    pub overlays: Vec<Overlay>,
+    /// Plane window [[x_min, y_min], [x_max, y_max]], degrees; `None`: the whole grid.
+    pub window: Option<[[f64; 2]; 2]>,
+    pub caption: String,
+    pub size: (u32, u32),
+}
+
+/// Colour of a planned path (its driven trace), RGB.
+pub const PATH_COLOUR: [u8; 3] = [PATH.0, PATH.1, PATH.2];
+
+/// The configuration plane with the road map and, optionally, a path drawn through its
+/// waypoints (SVG text).
 pub fn cspace_svg(
     map: &PlannerMap,
     path: Option<&[Pose]>,
     size: (u32, u32),
 ) -> Result<String, String> {
+    let s = &map.grid.spec;
+    let overlays = path
+        .map(|p| {
+            let pts: Vec<[f64; 2]> = p
+                .iter()
+                .map(|q| [q.get(s.x_axis), q.get(s.y_axis)])
+                .collect();
+            let dots = [pts.first(), pts.last()]
+                .into_iter()
+                .flatten()
+                .copied()
+                .collect();
+            vec![Overlay {
+                points: pts,
+                colour: PATH_COLOUR,
+                width: 3,
+                dots,
+                label: None,
+            }]
+        })
+        .unwrap_or_default();
+    cspace_picture_svg(
+        map,
+        &Picture {
+            overlays,
+            window: None,
+            caption: "configuration space (motor angles)".into(),
+            size,
+        },
+    )
+}
+
+/// The configuration plane (or a window of it) with the road map and overlays (SVG text).
+pub fn cspace_picture_svg(map: &PlannerMap, pic: &Picture) -> Result<String, String> {
     let g = &map.grid;
     let s = &g.spec;
-    let x = (s.x0_deg - 0.5 * s.dx_deg, s.x_of(s.nx - 1) + 0.5 * s.dx_deg);
-    let y = (s.y0_deg - 0.5 * s.dy_deg, s.y_of(s.ny - 1) + 0.5 * s.dy_deg);
+    let (x, y) = match pic.window {
+        Some([lo, hi]) => ((lo[0], hi[0]), (lo[1], hi[1])),
+        None => (
+            (s.x0_deg - 0.5 * s.dx_deg, s.x_of(s.nx - 1) + 0.5 * s.dx_deg),
+            (s.y0_deg - 0.5 * s.dy_deg, s.y_of(s.ny - 1) + 0.5 * s.dy_deg),
+        ),
+    };
     let mut out = String::new();
     {
-        let root = SVGBackend::with_string(&mut out, size).into_drawing_area();
+        let root = SVGBackend::with_string(&mut out, pic.size).into_drawing_area();
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let mut chart = ChartBuilder::on(&root)
-            .caption("configuration space (motor angles)", ("sans-serif", 18))
+            .caption(&pic.caption, ("sans-serif", 18))
             .margin(10)
             .x_label_area_size(40)
             .y_label_area_size(50)
@@ -83,24 +149,36 @@ pub fn cspace_svg(
                 ))
             }))
             .map_err(|e| e.to_string())?;
-        if let Some(p) = path {
-            let pts: Vec<(f64, f64)> = p
-                .iter()
-                .map(|q| (q.get(s.x_axis), q.get(s.y_axis)))
-                .collect();
-            chart
+        for o in &pic.overlays {
+            let pts: Vec<(f64, f64)> = o.points.iter().map(|p| (p[0], p[1])).collect();
+            let colour = RGBColor(o.colour[0], o.colour[1], o.colour[2]);
+            let line = chart
                 .draw_series(std::iter::once(PathElement::new(
-                    pts.clone(),
-                    PATH.stroke_width(3),
+                    pts,
+                    colour.stroke_width(o.width),
                 )))
                 .map_err(|e| e.to_string())?;
-            let ends = [pts.first(), pts.last()];
+            if let Some(l) = &o.label {
+                line.label(l.as_str()).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3))
+                });
+            }
             chart
                 .draw_series(
-                    ends.into_iter()
-                        .flatten()
-                        .map(|p| Circle::new(*p, 5, PATH.filled())),
+                    o.dots
+                        .iter()
+                        .map(|p| Circle::new((p[0], p[1]), 4 + o.width / 2, colour.filled())),
                 )
+                .map_err(|e| e.to_string())?;
+        }
+        if pic.overlays.iter().any(|o| o.label.is_some()) {
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.9))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 15))
+                .position(SeriesLabelPosition::UpperRight)
+                .draw()
                 .map_err(|e| e.to_string())?;
         }
         chart

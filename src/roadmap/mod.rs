@@ -40,7 +40,7 @@ use crate::cspace::Grid;
 use free::{FreeMask, Regions};
 use graph::{Boundary, Plane};
 
-pub use query::{Cost, PathSummary};
+pub use query::{Cost, Pace, PathSummary};
 pub use segments::{check_segments, Scale, SegmentDefect};
 
 /// A road-map vertex, in motor degrees.

@@ -203,7 +203,7 @@ fn no_path_exactly_when_regions_differ() {
     );
 }
 
-fn reference(name: &str) -> Option<PathBuf> {
+pub(crate) fn reference(name: &str) -> Option<PathBuf> {
     let dir = std::env::var("TASGUARD_REFERENCE_DIR")
         .map(PathBuf::from)
         .unwrap_or_else(|_| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/reference"));
@@ -256,7 +256,8 @@ fn path_quality_against_taspaths() {
         short.length_deg, short.min_clearance_deg
     );
     assert!(short.length_deg <= 196.8, "{}", short.length_deg);
-    assert!(short.min_clearance_deg >= clearance_cfg.min(ends(&s, &g)) - 0.05);
+    // The promise holds on the driven trace to within half a cell (0.25° in a2).
+    assert!(short.min_clearance_deg >= clearance_cfg.min(ends(&s, &g)) - 0.25 - 0.05);
     let wide = run(s, g, Strategy::Clearance);
     eprintln!(
         "case 1 clearance: {:.1} deg, clearance {:.2} deg",
@@ -277,7 +278,8 @@ fn path_quality_against_taspaths() {
         short.length_deg, short.min_clearance_deg
     );
     assert!(short.length_deg <= 143.6, "{}", short.length_deg);
-    assert!(short.min_clearance_deg >= clearance_cfg.min(ends(&s, &g)) - 0.05);
+    // The promise holds on the driven trace to within half a cell (0.25° in a2).
+    assert!(short.min_clearance_deg >= clearance_cfg.min(ends(&s, &g)) - 0.25 - 0.05);
     let wide = run(s, g, Strategy::Clearance);
     eprintln!(
         "case 2 clearance: {:.1} deg, clearance {:.2} deg (ends {:.2})",

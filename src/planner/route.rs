@@ -1,0 +1,114 @@
+//! From a road-map path to the waypoints the motors drive: shortcuts and inserted waypoints,
+//! chosen on the driven trace and by real travel time.
+//!
+//! The points are start, the road-map nodes A* chose, goal. Let m(i, j) be the smallest chord
+//! clearance of the road-map path between points i and j. A segment i → j must keep
+//!
+//! * `shortest`: min(min_clearance_deg, m(i, j)) − half a cell: the configured clearance, or
+//!   what the road map itself keeps there if that is less (end points, narrow passages), to
+//!   the map's resolution;
+//! * `clearance`: at least m(i, j) − a quarter cell (the wide berth of the road map), and
+//!   never less than `shortest` asks.
+//!
+//! From each point the step goes either to the farthest point whose *trace* keeps the
+//! corridor (one segment), or to one of the farthest points whose *chord* keeps it, with
+//! waypoints inserted on the chord ([`Corridor::follow`]). The choice with the smallest real
+//! travel time (ramps included, so every stop costs) plus [`STOP_PENALTY_S`] per waypoint plus
+//! the cruise time of the rest of the road-map path wins. When a road-map edge cannot be followed within its corridor (a trace
+//! tangent to a wall), the edge is taken as it is; the reported clearance, measured on the
+//! trace, then says so.
+
+use super::corridor::Corridor;
+use super::Strategy;
+
+/// What a waypoint must save to be worth a stop, seconds. The time model knows ramps but not
+/// the control system's own stop and start (settling, status polls); without configured
+/// accelerations a stop would otherwise be free.
+pub const STOP_PENALTY_S: f64 = 1.0;
+/// Chord candidates tried for inserted waypoints per step.
+const CHORD_CANDIDATES: usize = 3;
+
+/// What a segment i → j must keep, given m = m(i, j).
+#[derive(Copy, Clone, Debug)]
+pub struct Need {
+    pub required_deg: f64,
+    pub strategy: Strategy,
+    /// Half a cell, degrees.
+    pub slack_deg: f64,
+}
+
+impl Need {
+    pub fn of(&self, m: f64) -> f64 {
+        let short = self.required_deg.min(m) - self.slack_deg;
+        match self.strategy {
+            Strategy::Shortest => short,
+            Strategy::Clearance => short.max(m - 0.5 * self.slack_deg),
+        }
+    }
+}
+
+/// The waypoints (plane points, first and last as given) for `pts`, where `chord[k]` is the
+/// chord clearance of pts[k] → pts[k + 1].
+pub fn shorten(cor: &Corridor<'_>, pts: &[[f64; 2]], chord: &[f64], need: Need) -> Vec<[f64; 2]> {
+    let n = pts.len();
+    debug_assert_eq!(chord.len() + 1, n);
+    let pace = cor.pace();
+    // rest[j]: cruise time of the road-map path from point j to the goal.
+    let mut rest = vec![0.0; n];
+    for k in (0..n.saturating_sub(1)).rev() {
+        let (a, b) = (pts[k], pts[k + 1]);
+        rest[k] = rest[k + 1] + pace.time_s(b[0] - a[0], b[1] - a[1]);
+    }
+    let mut out = vec![pts[0]];
+    let mut i = 0;
+    let mut mins = Vec::with_capacity(n);
+    while i + 1 < n {
+        // mins[j - i - 1] = m(i, j)
+        mins.clear();
+        let mut m = f64::INFINITY;
+        for c in &chord[i..] {
+            m = m.min(*c);
+            mins.push(m);
+        }
+        let need_to = |j: usize| need.of(mins[j - i - 1]);
+        let a = (i + 1..n)
+            .rev()
+            .find(|&j| cor.keeps(pts[i], pts[j], need_to(j)));
+        let floor = a.unwrap_or(i);
+        let cost = |w: &[[f64; 2]], j: usize| {
+            let mut t = rest[j] + STOP_PENALTY_S * w.len() as f64;
+            let mut p = pts[i];
+            for q in w {
+                t += cor.time_s(p, *q);
+                p = *q;
+            }
+            t
+        };
+        let b = (floor + 1..n)
+            .rev()
+            .filter(|&j| cor.chord_keeps(pts[i], pts[j], need_to(j)))
+            .take(CHORD_CANDIDATES)
+            .filter_map(|j| cor.follow(pts[i], pts[j], need_to(j)).map(|w| (j, w)))
+            .map(|(j, w)| (cost(&w, j), j, w))
+            .min_by(|x, y| x.0.total_cmp(&y.0));
+        match (a, b) {
+            (Some(ja), Some((cb, jb, w))) if cb < cost(&[pts[ja]], ja) => {
+                out.extend(w);
+                i = jb;
+            }
+            (Some(ja), _) => {
+                out.push(pts[ja]);
+                i = ja;
+            }
+            (None, Some((_, jb, w))) => {
+                out.extend(w);
+                i = jb;
+            }
+            (None, None) => {
+                out.push(pts[i + 1]);
+                i += 1;
+            }
+        }
+    }
+    out
+}
