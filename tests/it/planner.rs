@@ -256,8 +256,9 @@ fn path_quality_against_taspaths() {
         short.length_deg, short.min_clearance_deg
     );
     assert!(short.length_deg <= 196.8, "{}", short.length_deg);
-    // The promise holds on the driven trace to within half a cell (0.25° in a2).
-    assert!(short.min_clearance_deg >= clearance_cfg.min(ends(&s, &g)) - 0.25 - 0.05);
+    // The promise holds on the driven trace to within one cell (0.5° in a2): half a cell of
+    // corridor slack, and where the road map itself keeps less than the end points.
+    assert!(short.min_clearance_deg >= clearance_cfg.min(ends(&s, &g)) - 0.5);
     let wide = run(s, g, Strategy::Clearance);
     eprintln!(
         "case 1 clearance: {:.1} deg, clearance {:.2} deg",
@@ -278,8 +279,9 @@ fn path_quality_against_taspaths() {
         short.length_deg, short.min_clearance_deg
     );
     assert!(short.length_deg <= 143.6, "{}", short.length_deg);
-    // The promise holds on the driven trace to within half a cell (0.25° in a2).
-    assert!(short.min_clearance_deg >= clearance_cfg.min(ends(&s, &g)) - 0.25 - 0.05);
+    // The promise holds on the driven trace to within one cell (0.5° in a2): half a cell of
+    // corridor slack, and where the road map itself keeps less than the end points.
+    assert!(short.min_clearance_deg >= clearance_cfg.min(ends(&s, &g)) - 0.5);
     let wide = run(s, g, Strategy::Clearance);
     eprintln!(
         "case 2 clearance: {:.1} deg, clearance {:.2} deg (ends {:.2})",

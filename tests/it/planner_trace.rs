@@ -320,7 +320,11 @@ fn dogleg_picture() {
             colour: [230, 120, 20],
             width: 2,
             dots: vec![],
-            label: Some(format!("the same waypoints driven: {dog_min:.1} deg clear")),
+            label: Some(if dog_min > 0.0 {
+                format!("the same waypoints driven: {dog_min:.1} deg clear")
+            } else {
+                "the same waypoints driven: into the forbidden region".into()
+            }),
         },
         Overlay {
             points: plane(&driven_trace(&checker, &map, &req, &ours.waypoints)),
