@@ -174,6 +174,7 @@ impl Guard {
             None => self.snapshot(),
         };
         let inst = &s.instrument;
+        let (x, y) = inst.params.kinematics.fixed.plane_axes();
         let evaluations = targets
             .par_iter()
             .map(|target| {
@@ -190,7 +191,7 @@ impl Guard {
                 }
                 if let Some(m) = &mapped {
                     // The same planner as PlanPath: its direct-move decision (on the driven
-                    // trace), waypoints, times and trace lengths.
+                    // trace), waypoints, times and lengths.
                     let mut req = PlanRequest::new(current, *target);
                     req.mode = mode.clone();
                     let out = m.plan(&req);
@@ -205,7 +206,8 @@ impl Guard {
                 } else if e.safe_directly {
                     e.reachable = true;
                     e.path_travel_time_s = e.direct_travel_time_s;
-                    e.path_length_deg = crate::planner::trace_length_deg(inst, &cmd);
+                    e.path_length_deg =
+                        (target.get(x) - current.get(x)).hypot(target.get(y) - current.get(y));
                 }
                 e
             })

@@ -11,11 +11,9 @@ mod route;
 
 pub use corridor::Corridor;
 
-use crate::collision::{
-    check_motion, DriveCommand, MotionMode, PlaneTrace, StateChecker, Trajectory, Verdict,
-};
+use crate::collision::{check_motion, MotionMode, PlaneTrace, StateChecker, Trajectory, Verdict};
 use crate::cspace::{Grid, PlaneSpec};
-use crate::model::{Axis, Instrument, Pose};
+use crate::model::{Axis, Pose};
 use crate::roadmap::{self, Cost, Roadmap, RoadmapError};
 
 /// Which path to prefer.
@@ -105,7 +103,8 @@ pub struct PlannedPath {
     pub waypoints: Vec<Pose>,
     /// True when the answer is the direct move.
     pub direct: bool,
-    /// Length of the driven plane trace (the dog-legs the motors really follow), degrees.
+    /// Length of the waypoint polyline in the configuration plane (its chords), degrees; the
+    /// driven trace is longer where it dog-legs.
     pub length_deg: f64,
     /// Sum of the segments' motion durations, seconds.
     pub travel_time_s: f64,
@@ -270,7 +269,7 @@ pub fn plan(checker: &StateChecker, map: &PlannerMap, req: &PlanRequest) -> Plan
                 return PlanOutcome::Found(PlannedPath {
                     waypoints: vec![req.start, req.goal],
                     direct: true,
-                    length_deg: t.length_deg(),
+                    length_deg: (g[0] - s[0]).hypot(g[1] - s[1]),
                     travel_time_s: direct.duration_s,
                     min_clearance_m: direct.min_clearance_m,
                     min_clearance_deg: cor.trace_clearance(&t),
@@ -400,7 +399,13 @@ pub fn plan(checker: &StateChecker, map: &PlannerMap, req: &PlanRequest) -> Plan
         .filter_map(|w| cor.trace_poses(&w[0], &w[1]))
         .collect();
     PlanOutcome::Found(PlannedPath {
-        length_deg: traces.iter().map(PlaneTrace::length_deg).sum(),
+        length_deg: waypoints
+            .windows(2)
+            .map(|w| {
+                let (a, b) = (map.plane_of(&w[0]), map.plane_of(&w[1]));
+                (b[0] - a[0]).hypot(b[1] - a[1])
+            })
+            .sum(),
         travel_time_s: verified.iter().map(|(_, v)| v.duration_s).sum(),
         min_clearance_m: verified
             .iter()
@@ -412,15 +417,6 @@ pub fn plan(checker: &StateChecker, map: &PlannerMap, req: &PlanRequest) -> Plan
             .fold(f64::INFINITY, f64::min),
         waypoints,
         direct: false,
-    })
-}
-
-/// Length of the driven plane trace of one drive command (the plane of the instrument's
-/// fixed k), degrees; 0 for a command the trajectory model refuses.
-pub fn trace_length_deg(inst: &Instrument, cmd: &DriveCommand) -> f64 {
-    let spec = PlaneSpec::for_instrument(inst, 1.0, 1.0);
-    Trajectory::new(inst, cmd).map_or(0.0, |t| {
-        t.plane_trace(spec.x_axis, spec.y_axis, 1e-3).length_deg()
     })
 }
 

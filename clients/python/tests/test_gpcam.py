@@ -91,7 +91,9 @@ def drive(guard, pose, ev, versions):
     safe directly, else the planned path (every segment re-checked). Returns the waypoints.
     The planned time equals the evaluated one when both used the same road map (a rebuild after
     an obstacle update may land between the two calls)."""
-    if ev.safe_directly:
+    # A safe direct move is still detoured when its driven trace leaves the planner's corridor
+    # (then the evaluated path time is the planned one).
+    if ev.safe_directly and ev.path_travel_time_s == ev.direct_travel_time_s:
         v = guard.validate_move(pose, ev.target_angles)
         assert v.safe, f"the guard refused the direct move: {v.reason}"
         assert v.duration_s == pytest.approx(ev.path_travel_time_s, rel=1e-9, abs=1e-9)
