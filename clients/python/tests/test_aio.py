@@ -29,7 +29,11 @@ def test_exported_and_mirrors_sync_api():
     assert "AsyncGuardClient" in tasguard.__all__
     sync_sig = inspect.signature(tasguard.GuardClient.__init__)
     assert inspect.signature(tasguard.AsyncGuardClient.__init__) == sync_sig  # same arguments and defaults
-    public = [n for n in vars(tasguard.GuardClient) if not n.startswith("_") and n != "close"]
+    # The live motion monitor (a bidirectional stream with its own answer thread) is sync-only for
+    # now: AsyncGuardClient has no `monitor` yet. Every other public method must be mirrored.
+    sync_only = {"close", "monitor"}
+    public = [n for n in vars(tasguard.GuardClient) if not n.startswith("_") and n not in sync_only]
+    assert "monitor" in vars(tasguard.GuardClient) and not hasattr(tasguard.AsyncGuardClient, "monitor")
     for name in public:
         method = getattr(tasguard.AsyncGuardClient, name)
         params = inspect.signature(getattr(tasguard.GuardClient, name)).parameters
