@@ -10,7 +10,7 @@ pytest.importorskip("grpc_tools", reason="grpcio-tools not installed (pip instal
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 PKG = os.path.dirname(HERE)
-FILES = ["guard_pb2.py", "guard_pb2.pyi", "guard_pb2_grpc.py"]
+FILES = ["guard_pb2.py", "guard_pb2.pyi", "guard_pb2_grpc.py", "health_pb2.py", "health_pb2.pyi"]
 
 
 def test_committed_stubs_are_fresh(tmp_path):
@@ -22,3 +22,15 @@ def test_committed_stubs_are_fresh(tmp_path):
         assert fresh.exists(), name
         assert filecmp.cmp(str(fresh), committed, shallow=False), (
             f"{name} is stale: run clients/python/generate.sh")
+
+
+def test_health_messages_coexist_with_grpcio_health_checking():
+    """Our grpc.health.v1 messages are the standard ones, byte for byte: protobuf's one default pool
+    per process takes a file twice only when name and content match, so a process may import both."""
+    theirs = pytest.importorskip("grpc_health.v1.health_pb2", reason="grpcio-health-checking not installed")
+    from tasguard.v1 import health_pb2 as ours
+
+    assert ours.DESCRIPTOR.name == theirs.DESCRIPTOR.name == "grpc_health/v1/health.proto"
+    assert ours.DESCRIPTOR.serialized_pb == theirs.DESCRIPTOR.serialized_pb
+    req = ours.HealthCheckRequest(service="tasguard.v1.GuardService").SerializeToString()
+    assert theirs.HealthCheckRequest.FromString(req).service == "tasguard.v1.GuardService"

@@ -18,14 +18,15 @@ import grpc
 import grpc.aio
 
 from . import types as t
-from .client import (HEALTH_CHECK, SERVICE, _encode_health_request, auth_metadata, channel_credentials,
-                     compute_angles_request, computed_angles_from_pb, drive_command, evaluate_request,
-                     evaluations_from_pb, event_from_pb, health_name, moves_request, obstacles_from_pb, plan_from_pb,
+from .client import (SERVICE, auth_metadata, channel_credentials, compute_angles_request, computed_angles_from_pb,
+                     drive_command, evaluate_request, evaluations_from_pb, event_from_pb, health_channel_call,
+                     health_name, moves_request, obstacles_from_pb, plan_from_pb,
                      plan_request, render_request, render_timeout, status_from_pb, update_request,
                      update_result_from_pb, verdict_from_pb)
 from .errors import GuardError, Unavailable, Unreachable, from_rpc_error
 from .v1 import guard_pb2 as pb
 from .v1 import guard_pb2_grpc as pb_grpc
+from .v1 import health_pb2
 
 __all__ = ["AsyncGuardClient", "AsyncEventStream"]
 
@@ -90,11 +91,7 @@ class AsyncGuardClient:
         self._channel = (grpc.aio.insecure_channel(target) if creds is None
                          else grpc.aio.secure_channel(target, creds))
         self._stub = pb_grpc.GuardServiceStub(self._channel)
-        self._health = self._channel.unary_unary(
-            HEALTH_CHECK,
-            request_serializer=lambda b: b,
-            response_deserializer=lambda b: b,
-        )
+        self._health = health_channel_call(self._channel)
 
     # --- plumbing -------------------------------------------------------------------------
     async def close(self) -> None:
@@ -192,7 +189,8 @@ class AsyncGuardClient:
     async def health(self, service: str = SERVICE, timeout_s: Optional[float] = None) -> str:
         """grpc.health.v1 status: "SERVING", "NOT_SERVING", "SERVICE_UNKNOWN" or "UNKNOWN"."""
         try:
-            data = await self._call(self._health, _encode_health_request(service), timeout_s=timeout_s)
+            data = await self._call(self._health, health_pb2.HealthCheckRequest(service=service),
+                                    timeout_s=timeout_s)
         except GuardError as err:
             if err.code == grpc.StatusCode.NOT_FOUND:
                 return "SERVICE_UNKNOWN"

@@ -13,6 +13,7 @@ from .monitor import Monitor
 from .errors import GuardError, InvalidArgument, Unavailable, Unreachable, from_rpc_error
 from .v1 import guard_pb2 as pb
 from .v1 import guard_pb2_grpc as pb_grpc
+from .v1 import health_pb2
 
 SERVICE = "tasguard.v1.GuardService"
 AXES = ("a1", "a2", "a3", "a4", "a5", "a6")
@@ -34,7 +35,6 @@ _VEC_KEYS = {"box": ("center", "size"), "cylinder": ("base",), "sphere": ("cente
 _SCALAR_KEYS = {"box": ("yaw_deg",), "cylinder": ("radius_m", "height_m"), "sphere": ("radius_m",),
                 "capsule": ("radius_m",)}
 HEALTH_CHECK = "/grpc.health.v1.Health/Check"
-_HEALTH = {0: "UNKNOWN", 1: "SERVING", 2: "NOT_SERVING", 3: "SERVICE_UNKNOWN"}
 
 
 # --- conversions ---------------------------------------------------------------------------
@@ -374,42 +374,21 @@ def render_timeout(default_s: float, timeout_s: Optional[float]) -> float:
     return max(default_s, 30) if timeout_s is None else timeout_s
 
 
-def health_name(data: bytes) -> str:
-    return _HEALTH.get(_decode_health_response(data), "UNKNOWN")
+def health_channel_call(channel):
+    """The standard grpc.health.v1 Check call on ``channel`` (sync or aio), with our generated messages."""
+    return channel.unary_unary(
+        HEALTH_CHECK,
+        request_serializer=health_pb2.HealthCheckRequest.SerializeToString,
+        response_deserializer=health_pb2.HealthCheckResponse.FromString,
+    )
 
 
-# --- grpc.health.v1 without extra dependencies (hand-encoded: string service = 1) -------------
-def _encode_health_request(service: str) -> bytes:
-    raw = service.encode()
-    out = bytearray(b"\x0a")
-    n = len(raw)
-    while True:
-        b = n & 0x7F
-        n >>= 7
-        out.append(b | (0x80 if n else 0))
-        if not n:
-            break
-    return bytes(out) + raw
-
-
-def _decode_health_response(data: bytes) -> int:
-    # HealthCheckResponse { ServingStatus status = 1; } — field 1, varint.
-    i, status = 0, 0
-    while i < len(data):
-        key = data[i]
-        i += 1
-        if key == 0x08:
-            shift, status = 0, 0
-            while True:
-                b = data[i]
-                i += 1
-                status |= (b & 0x7F) << shift
-                shift += 7
-                if not b & 0x80:
-                    break
-        else:  # unknown field: give up, report what we have
-            break
-    return status
+def health_name(response: health_pb2.HealthCheckResponse) -> str:
+    """The status's proto name ("SERVING", ...); "UNKNOWN" for a value this client does not know."""
+    try:
+        return health_pb2.HealthCheckResponse.ServingStatus.Name(response.status)
+    except ValueError:
+        return "UNKNOWN"
 
 
 class EventStream:
@@ -470,11 +449,7 @@ class GuardClient:
         creds = channel_credentials(tls)
         self._channel = grpc.insecure_channel(target) if creds is None else grpc.secure_channel(target, creds)
         self._stub = pb_grpc.GuardServiceStub(self._channel)
-        self._health = self._channel.unary_unary(
-            HEALTH_CHECK,
-            request_serializer=lambda b: b,
-            response_deserializer=lambda b: b,
-        )
+        self._health = health_channel_call(self._channel)
 
     # --- plumbing -------------------------------------------------------------------------
     def close(self) -> None:
@@ -603,7 +578,7 @@ class GuardClient:
     def health(self, service: str = SERVICE, timeout_s: Optional[float] = None) -> str:
         """grpc.health.v1 status: "SERVING", "NOT_SERVING", "SERVICE_UNKNOWN" or "UNKNOWN"."""
         try:
-            data = self._call(self._health, _encode_health_request(service), timeout_s=timeout_s)
+            data = self._call(self._health, health_pb2.HealthCheckRequest(service=service), timeout_s=timeout_s)
         except GuardError as err:
             if err.code == grpc.StatusCode.NOT_FOUND:
                 return "SERVICE_UNKNOWN"
