@@ -18,26 +18,19 @@ import grpc
 import grpc.aio
 
 from . import types as t
-from .client import (SERVICE, auth_metadata, channel_credentials, compute_angles_request, computed_angles_from_pb,
-                     drive_command, evaluate_request, evaluations_from_pb, event_from_pb, health_channel_call,
-                     health_name, moves_request, obstacles_from_pb, plan_from_pb,
-                     plan_request, render_request, render_timeout, status_from_pb, update_request,
-                     update_result_from_pb, verdict_from_pb)
+from .client import (SERVICE, _ClientCore, _EventCall, auth_metadata, compute_angles_request,
+                     computed_angles_from_pb, drive_command, evaluate_request, evaluations_from_pb, event_from_pb,
+                     health_name, moves_request, obstacles_from_pb, plan_from_pb, plan_request, render_request,
+                     render_timeout, status_from_pb, update_request, update_result_from_pb, verdict_from_pb)
 from .errors import GuardError, Unavailable, Unreachable, from_rpc_error
 from .v1 import guard_pb2 as pb
-from .v1 import guard_pb2_grpc as pb_grpc
 from .v1 import health_pb2
 
 __all__ = ["AsyncGuardClient", "AsyncEventStream"]
 
 
-class AsyncEventStream:
+class AsyncEventStream(_EventCall):
     """Async iterator of event dataclasses from WatchEvents; ``cancel()`` (or ``async with``) ends it."""
-
-    def __init__(self, call, target: str):
-        self._call = call
-        self._target = target
-        self._cancelled = False
 
     def __aiter__(self) -> "AsyncEventStream":
         return self
@@ -51,20 +44,12 @@ class AsyncEventStream:
                     raise StopAsyncIteration from None
                 raise
             except grpc.RpcError as err:
-                if self._cancelled or err.code() == grpc.StatusCode.CANCELLED:
-                    raise StopAsyncIteration from None
-                raise from_rpc_error(err, self._target) from None
+                raise (self._error(err) or StopAsyncIteration()) from None
             if msg is grpc.aio.EOF:
                 raise StopAsyncIteration
             ev = event_from_pb(msg)
             if ev is not None:
                 return ev
-
-    def cancel(self) -> None:
-        self._cancelled = True
-        self._call.cancel()
-
-    close = cancel
 
     async def __aenter__(self) -> "AsyncEventStream":
         return self
@@ -73,7 +58,7 @@ class AsyncEventStream:
         self.cancel()
 
 
-class AsyncGuardClient:
+class AsyncGuardClient(_ClientCore):
     """Client of one tasguard daemon for asyncio; see :class:`tasguard.GuardClient` for the arguments.
 
     Every call has a deadline of ``timeout_s``; read calls are retried ``retries`` times with
@@ -82,16 +67,7 @@ class AsyncGuardClient:
 
     def __init__(self, target: str = "127.0.0.1:50051", token: Optional[str] = None, tls=None,
                  timeout_s: float = 5, retries: int = 3, backoff_s: float = 0.2):
-        self.target = target
-        self.token = token.strip() if token else None
-        self.timeout_s = timeout_s
-        self.retries = max(0, int(retries))
-        self.backoff_s = backoff_s
-        creds = channel_credentials(tls)
-        self._channel = (grpc.aio.insecure_channel(target) if creds is None
-                         else grpc.aio.secure_channel(target, creds))
-        self._stub = pb_grpc.GuardServiceStub(self._channel)
-        self._health = health_channel_call(self._channel)
+        super().__init__(grpc.aio, target, token, tls, timeout_s, retries, backoff_s)
 
     # --- plumbing -------------------------------------------------------------------------
     async def close(self) -> None:

@@ -391,13 +391,30 @@ def health_name(response: health_pb2.HealthCheckResponse) -> str:
         return "UNKNOWN"
 
 
-class EventStream:
-    """Iterator of event dataclasses from WatchEvents; ``cancel()`` (or ``with``) ends it."""
+class _EventCall:
+    """What the sync and async WatchEvents streams share: the call, cancelling it, and its errors."""
 
     def __init__(self, call, target: str):
         self._call = call
         self._target = target
         self._cancelled = False
+
+    def _error(self, err: grpc.RpcError) -> Optional[GuardError]:
+        """None when the stream ended by a cancel (ours or the server's), else the error to raise."""
+        if self._cancelled or err.code() == grpc.StatusCode.CANCELLED:
+            return None
+        return from_rpc_error(err, self._target)
+
+    def cancel(self) -> None:
+        self._cancelled = True
+        self._call.cancel()
+
+    def close(self) -> None:
+        self.cancel()
+
+
+class EventStream(_EventCall):
+    """Iterator of event dataclasses from WatchEvents; ``cancel()`` (or ``with``) ends it."""
 
     def __iter__(self) -> "EventStream":
         return self
@@ -406,21 +423,11 @@ class EventStream:
         while True:
             try:
                 msg = next(self._call)
-            except StopIteration:
-                raise
             except grpc.RpcError as err:
-                if self._cancelled or err.code() == grpc.StatusCode.CANCELLED:
-                    raise StopIteration from None
-                raise from_rpc_error(err, self._target) from None
+                raise (self._error(err) or StopIteration()) from None
             ev = event_from_pb(msg)
             if ev is not None:
                 return ev
-
-    def cancel(self) -> None:
-        self._cancelled = True
-        self._call.cancel()
-
-    close = cancel
 
     def __enter__(self) -> "EventStream":
         return self
@@ -429,7 +436,24 @@ class EventStream:
         self.cancel()
 
 
-class GuardClient:
+class _ClientCore:
+    """The settings and channel both clients share; ``channels`` is ``grpc`` or ``grpc.aio``."""
+
+    def __init__(self, channels, target: str, token: Optional[str], tls, timeout_s: float, retries: int,
+                 backoff_s: float):
+        self.target = target
+        self.token = token.strip() if token else None
+        self.timeout_s = timeout_s
+        self.retries = max(0, int(retries))
+        self.backoff_s = backoff_s
+        creds = channel_credentials(tls)
+        self._channel = (channels.insecure_channel(target) if creds is None
+                         else channels.secure_channel(target, creds))
+        self._stub = pb_grpc.GuardServiceStub(self._channel)
+        self._health = health_channel_call(self._channel)
+
+
+class GuardClient(_ClientCore):
     """Client of one tasguard daemon.
 
     ``tls``: None/False = plaintext; True = TLS with the system roots; a path = TLS trusting that
@@ -441,15 +465,7 @@ class GuardClient:
 
     def __init__(self, target: str = "127.0.0.1:50051", token: Optional[str] = None, tls=None,
                  timeout_s: float = 5, retries: int = 3, backoff_s: float = 0.2):
-        self.target = target
-        self.token = token.strip() if token else None
-        self.timeout_s = timeout_s
-        self.retries = max(0, int(retries))
-        self.backoff_s = backoff_s
-        creds = channel_credentials(tls)
-        self._channel = grpc.insecure_channel(target) if creds is None else grpc.secure_channel(target, creds)
-        self._stub = pb_grpc.GuardServiceStub(self._channel)
-        self._health = health_channel_call(self._channel)
+        super().__init__(grpc, target, token, tls, timeout_s, retries, backoff_s)
 
     # --- plumbing -------------------------------------------------------------------------
     def close(self) -> None:
