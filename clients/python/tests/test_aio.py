@@ -29,16 +29,16 @@ def test_exported_and_mirrors_sync_api():
     assert "AsyncGuardClient" in tasguard.__all__
     sync_sig = inspect.signature(tasguard.GuardClient.__init__)
     assert inspect.signature(tasguard.AsyncGuardClient.__init__) == sync_sig  # same arguments and defaults
-    # The live motion monitor (a bidirectional stream with its own answer thread) is sync-only for
-    # now: AsyncGuardClient has no `monitor` yet. Every other public method must be mirrored.
-    sync_only = {"close", "monitor"}
-    public = [n for n in vars(tasguard.GuardClient) if not n.startswith("_") and n not in sync_only]
-    assert "monitor" in vars(tasguard.GuardClient) and not hasattr(tasguard.AsyncGuardClient, "monitor")
+    public = [n for n in vars(tasguard.GuardClient) if not n.startswith("_") and n != "close"]
+    assert "monitor" in public
     for name in public:
         method = getattr(tasguard.AsyncGuardClient, name)
         params = inspect.signature(getattr(tasguard.GuardClient, name)).parameters
         assert inspect.signature(method).parameters == params, name
-        assert inspect.iscoroutinefunction(method) == (name != "watch_events"), name
+        # the streams return objects to iterate (async for / async with), the rest are coroutines
+        assert inspect.iscoroutinefunction(method) == (name not in ("watch_events", "monitor")), name
+    assert inspect.signature(tasguard.AsyncMonitor.sample) == inspect.signature(tasguard.Monitor.sample)
+    assert inspect.iscoroutinefunction(tasguard.AsyncMonitor.sample)
 
 
 def test_validate_safe_and_refused(daemon):
@@ -208,4 +208,74 @@ def test_daemon_down_is_unreachable_quickly():
             assert "unreachable" in str(e.value) and isinstance(e.value, tasguard.Unavailable)
     t0 = time.monotonic()
     run(go, f"127.0.0.1:{free_port()}", timeout_s=1, retries=2, backoff_s=0.05)
+    assert time.monotonic() - t0 < 5
+
+
+def arm_sweep(n, dt=0.05):
+    """a4 (and a3 = a4/2) turning from -120 at -1 deg/s towards the shielding at -175."""
+    for k in range(n):
+        a4 = -120.0 - k * dt
+        yield {"t_s": k * dt, "a1": 45.0, "a2": 90.0, "a3": a4 / 2, "a4": a4, "a5": 45.0, "a6": 90.0,
+               "moving": ["a3", "a4"]}
+
+
+def test_monitor_gives_the_sync_clients_answers(daemon):
+    """The same samples through the async and the sync monitor: the same advice, sample by sample,
+    and a STOP before the shielding."""
+    samples = list(arm_sweep(1200))
+
+    async def go(c):
+        answers = []
+        async with c.monitor(answer_timeout_s=5) as m:
+            assert isinstance(m, tasguard.AsyncMonitor)
+            for s in samples:
+                a = await m.sample(s["t_s"], {k: s[k] for k in tasguard.AXES}, moving=s["moving"])
+                answers.append(a)
+                if a.stop:
+                    break
+        return answers
+
+    answers = run(go, daemon.target)
+    sync = daemon.client()
+    with sync.monitor(samples=samples[:len(answers)], answer_timeout_s=5) as m:
+        expected = list(m)
+    sync.close()
+    assert [a.t_s for a in answers] == [s["t_s"] for s in samples[:len(answers)]]
+    assert [a.advice for a in answers] == [a.advice for a in expected]
+    last = answers[-1]
+    assert last.stop and last.cause == "contact_ahead" and last.stop_axes == ("a3", "a4"), last.reason
+    assert last.stop_axes == expected[-1].stop_axes and last.cause == expected[-1].cause
+    assert all(a.advice == "CONTINUE" and a.clearance_m > 0 for a in answers[:-1])
+    assert -175.0 < samples[len(answers) - 1]["a4"]
+
+
+def test_monitor_iterates_with_a_command_and_reports_the_deviation(daemon):
+    command = {"start": {"a2": 90.0, "a4": -100.0}, "target": {"a4": -110.0}}
+    samples = [{"t_s": 0.0, "a2": 90.0, "a4": -100.0}, {"t_s": 0.5, "a2": 90.0, "a4": -99.0}]
+
+    async def go(c):
+        return [a async for a in c.monitor(command=command, start_t_s=0.0, samples=samples)]
+    answers = run(go, daemon.target)
+    assert [a.t_s for a in answers] == [0.0, 0.5]
+    assert answers[0].deviation_deg["a4"] == pytest.approx(0.0)
+    assert answers[1].deviation_deg["a4"] > 0.9
+    assert any("off the validated trajectory" in w for w in answers[1].warnings), answers[1].warnings
+
+
+def test_monitor_bad_sample_and_dead_daemon_are_a_final_stop(daemon):
+    async def bad(c):
+        async with c.monitor() as m:
+            first = await m.sample(0.0, {"a4": math.nan}, moving=["a4"])
+            again = await m.sample(0.1, {"a4": -90.0}, moving=["a4"])
+        return first, again
+    first, again = run(bad, daemon.target)
+    assert first.stop and first.cause == "stream_broken" and "sample.angles.a4_deg" in first.reason
+    assert again is first  # final: nothing more is sent on a broken stream
+
+    async def down(c):
+        async with c.monitor(answer_timeout_s=2) as m:
+            return await m.sample(0.0, {"a4": -90.0}, moving=["a4"])
+    t0 = time.monotonic()
+    a = run(down, f"127.0.0.1:{free_port()}")
+    assert a.stop and a.cause in ("stream_broken", "no_answer") and a.stop_axes == ("a4",), a
     assert time.monotonic() - t0 < 5

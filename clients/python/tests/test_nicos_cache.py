@@ -7,6 +7,7 @@ import os
 import socket
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -75,7 +76,13 @@ def test_checks_read_idle_axes_from_the_cache(cached):
     maw(h.dev("stt"), -60)  # every axis has been read once now, so its value is in the cache
     reads = []
     orig = VirtualMotor.doRead
-    VirtualMotor.doRead = lambda self, maxage=0: (reads.append(str(self)), orig(self, maxage))[1]
+    main = threading.current_thread()
+
+    def counted(self, maxage=0):  # the check's reads, not those of the motion watcher's thread
+        if threading.current_thread() is main:
+            reads.append(str(self))
+        return orig(self, maxage)
+    VirtualMotor.doRead = counted
     try:
         maw(h.dev("stt"), -61)
         with pytest.raises(LimitError, match="would touch"):

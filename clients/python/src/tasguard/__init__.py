@@ -1,7 +1,7 @@
 """Python client of the tasguard collision-guard daemon (gRPC API tasguard.v1)."""
 from .aio import AsyncGuardClient
 from .client import AXES, EventStream, GuardClient
-from .monitor import Monitor, MonitorAnswer
+from .monitor import AsyncMonitor, Monitor, MonitorAnswer
 from .errors import (FailedPrecondition, GuardError, InvalidArgument, OutOfRange, PermissionDenied,
                      Unauthenticated, Unavailable, Unreachable)
 from .types import (ComputedAngles, Contact, Evaluations, Obstacle, Obstacles, ObstaclesChangedEvent, Plan,
@@ -11,7 +11,7 @@ from .types import (ComputedAngles, Contact, Evaluations, Obstacle, Obstacles, O
 __version__ = "0.1.0"
 
 __all__ = [
-    "AXES", "GuardClient", "AsyncGuardClient", "EventStream", "Monitor", "MonitorAnswer",
+    "AXES", "GuardClient", "AsyncGuardClient", "EventStream", "Monitor", "AsyncMonitor", "MonitorAnswer",
     "GuardError", "InvalidArgument", "OutOfRange", "Unauthenticated", "PermissionDenied", "FailedPrecondition",
     "Unavailable", "Unreachable",
     "ComputedAngles", "Contact", "Evaluations", "Obstacle", "Obstacles", "Plan", "Status", "TargetEvaluation",

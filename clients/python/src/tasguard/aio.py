@@ -20,13 +20,15 @@ import grpc.aio
 from . import types as t
 from .client import (SERVICE, _ClientCore, _EventCall, auth_metadata, compute_angles_request,
                      computed_angles_from_pb, drive_command, evaluate_request, evaluations_from_pb, event_from_pb,
-                     health_name, moves_request, obstacles_from_pb, plan_from_pb, plan_request, render_request,
-                     render_timeout, status_from_pb, update_request, update_result_from_pb, verdict_from_pb)
+                     health_name, monitor_start, moves_request, obstacles_from_pb, plan_from_pb, plan_request,
+                     render_request, render_timeout, status_from_pb, update_request, update_result_from_pb,
+                     verdict_from_pb)
 from .errors import GuardError, Unavailable, Unreachable, from_rpc_error
+from .monitor import AsyncMonitor
 from .v1 import guard_pb2 as pb
 from .v1 import health_pb2
 
-__all__ = ["AsyncGuardClient", "AsyncEventStream"]
+__all__ = ["AsyncGuardClient", "AsyncEventStream", "AsyncMonitor"]
 
 
 class AsyncEventStream(_EventCall):
@@ -154,6 +156,15 @@ class AsyncGuardClient(_ClientCore):
         events. No deadline unless ``timeout_s``."""
         call = self._stub.WatchEvents(pb.WatchEventsRequest(), timeout=timeout_s, metadata=self._metadata())
         return AsyncEventStream(call, self.target)
+
+    def monitor(self, command: Optional[Mapping[str, Any]] = None, versions: Optional[t.Versions] = None,
+                start_t_s: Optional[float] = None, samples: Optional[Iterable[Any]] = None,
+                answer_timeout_s: float = 0.3) -> AsyncMonitor:
+        """As :meth:`tasguard.GuardClient.monitor`: ``async with c.monitor(...) as m: await
+        m.sample(...)``, or ``async for answer in c.monitor(samples=...)``. No deadline."""
+        start = monitor_start(command, versions, start_t_s)
+        return AsyncMonitor(self._stub, self._metadata(), self.target, start=start, samples=samples,
+                            answer_timeout_s=answer_timeout_s)
 
     async def render_config_space(self, path_from: Optional[Mapping[str, float]] = None,
                                   path_to: Optional[Mapping[str, float]] = None, width_px: Optional[int] = None,

@@ -117,6 +117,27 @@ def drive_command(start, target, mode="simultaneous", order=None, speeds=None, i
     return cmd
 
 
+def monitor_start(command: Optional[Mapping[str, Any]] = None, versions: Optional[t.Versions] = None,
+                  start_t_s: Optional[float] = None) -> Optional[pb.MonitorStart]:
+    """The first MonitorMotion message (None when there is nothing to send): the drive command as
+    validated (a dict with ``start``, ``target`` and optionally ``mode``, ``order``, ``speeds``,
+    ``ignore_acceleration``; or a ``pb.DriveCommand``), the verdict's versions, the start time."""
+    if command is None and versions is None and start_t_s is None:
+        return None
+    start = pb.MonitorStart()
+    if isinstance(command, pb.DriveCommand):
+        start.command.CopyFrom(command)
+    elif command is not None:
+        c = dict(command)
+        start.command.CopyFrom(drive_command(c.pop("start", None), c.pop("target", None), where="start.command",
+                                             **c))
+    if versions is not None:
+        start.versions.CopyFrom(pb.Versions(**asdict(versions)))
+    if start_t_s is not None:
+        start.start_t_s = float(start_t_s)
+    return start
+
+
 def _vec(value: Any, where: str) -> pb.Vec3:
     if isinstance(value, Mapping):
         get = lambda a: value.get(f"{a}_m", value.get(a, 0.0))  # noqa: E731
@@ -568,19 +589,7 @@ class GuardClient(_ClientCore):
         ``pb.DriveCommand``). ``versions``: the verdict's versions. ``start_t_s``: client time the
         move started (default: the first sample's). No deadline: the stream lasts the move.
         """
-        start = None
-        if command is not None or versions is not None or start_t_s is not None:
-            start = pb.MonitorStart()
-            if isinstance(command, pb.DriveCommand):
-                start.command.CopyFrom(command)
-            elif command is not None:
-                c = dict(command)
-                start.command.CopyFrom(drive_command(c.pop("start", None), c.pop("target", None),
-                                                     where="start.command", **c))
-            if versions is not None:
-                start.versions.CopyFrom(pb.Versions(**asdict(versions)))
-            if start_t_s is not None:
-                start.start_t_s = float(start_t_s)
+        start = monitor_start(command, versions, start_t_s)
         return Monitor(self._stub, self._metadata(), self.target, start=start, samples=samples,
                        answer_timeout_s=answer_timeout_s)
 

@@ -6,17 +6,20 @@
             if answer.stop:
                 stop_the_motors(answer.stop_axes)
 
-or as an iterator over answers: ``for answer in guard.monitor(samples=iterable): ...``.
+or as an iterator over answers: ``for answer in guard.monitor(samples=iterable): ...``. With
+:class:`tasguard.AsyncGuardClient`, the same as :class:`AsyncMonitor`: ``async with c.monitor()
+as m: answer = await m.sample(...)``, ``async for answer in c.monitor(samples=...)``.
 
 Fail-safe on the client side too: a broken stream, or no answer within ``answer_timeout_s``,
 comes back as a STOP answer (``cause`` ``"stream_broken"`` or ``"no_answer"``), never as silence.
 """
 from __future__ import annotations
 
+import asyncio
 import queue
 import threading
 from dataclasses import dataclass, field
-from typing import Any, Dict, Iterable, Iterator, Mapping, Optional, Sequence, Tuple
+from typing import Any, AsyncIterator, Dict, Iterable, Iterator, Mapping, Optional, Sequence, Tuple
 
 import grpc
 
@@ -95,20 +98,65 @@ def _broken(t_s: float, cause: str, reason: str, axes: Sequence[str]) -> Monitor
     return MonitorAnswer(t_s=t_s, advice="STOP", cause=cause, reason=reason, stop_axes=tuple(axes))
 
 
-class Monitor:
+class _Stream:
+    """What the sync and the asyncio monitor share: the moving axes, and a broken stream or a
+    missing answer latched as a final STOP answer."""
+
+    def __init__(self, target: str, answer_timeout_s: float, samples: Optional[Iterable[Any]]):
+        self._target = target
+        self._timeout = answer_timeout_s
+        self._samples = samples
+        self._moving: Tuple[str, ...] = ()
+        self._stopped: Optional[MonitorAnswer] = None
+
+    def _begin(self, moving: Sequence[str]) -> Tuple[Optional[MonitorAnswer], Tuple[str, ...]]:
+        """(the latched STOP, if the stream is over), and the axes to stop if it breaks now."""
+        if self._stopped is not None and self._stopped.cause in ("stream_broken", "no_answer"):
+            return self._stopped, ()
+        axes = tuple(moving) or self._moving
+        self._moving = tuple(moving)
+        return None, axes
+
+    def _no_answer(self, t_s: float, axes: Sequence[str]) -> MonitorAnswer:
+        return self._latch(_broken(t_s, "no_answer", f"no answer from the guard at {self._target} "
+                                   f"within {self._timeout:.2f} s: stop", axes))
+
+    def _broke(self, t_s: float, detail: str, axes: Sequence[str]) -> MonitorAnswer:
+        return self._latch(_broken(t_s, "stream_broken", f"the monitor stream broke ({detail}): stop", axes))
+
+    def _answer(self, item: MonitorAnswer, t_s: float) -> Optional[MonitorAnswer]:
+        """The answer to the sample sent at ``t_s`` (or a STOP), else None: an older one, read on."""
+        if item.stop or item.t_s >= t_s:
+            if item.stop:
+                self._stopped = self._stopped or item
+            return item
+        return None
+
+    def _latch(self, a: MonitorAnswer) -> MonitorAnswer:
+        self._stopped = a
+        self.close()
+        return a
+
+    def _dicts(self) -> Iterator[Tuple[float, Dict[str, float], Any, Any]]:
+        if self._samples is None:
+            raise TypeError("iterate a monitor opened with samples=...")
+        for s in self._samples:
+            yield s["t_s"], {a: s[a] for a in _AXES if a in s}, s.get("v"), s.get("moving", ())
+
+    def close(self) -> None:
+        raise NotImplementedError
+
+
+class Monitor(_Stream):
     """One MonitorMotion stream (one move). Not thread-safe: one caller sends samples."""
 
     _END = object()
 
     def __init__(self, stub, metadata, target: str, start: Optional[pb.MonitorStart] = None,
                  samples: Optional[Iterable[Any]] = None, answer_timeout_s: float = 0.3):
+        super().__init__(target, answer_timeout_s, samples)
         self._requests: "queue.Queue[Any]" = queue.Queue()
         self._answers: "queue.Queue[Any]" = queue.Queue()
-        self._target = target
-        self._timeout = answer_timeout_s
-        self._samples = samples
-        self._moving: Tuple[str, ...] = ()
-        self._stopped: Optional[MonitorAnswer] = None
         self.error: Optional[grpc.RpcError] = None
         if start is not None:
             self._requests.put(pb.MonitorMotionRequest(start=start))
@@ -128,38 +176,26 @@ class Monitor:
     def sample(self, t_s: float, angles: Mapping[str, float], velocities: Optional[Mapping[str, float]] = None,
                moving: Sequence[str] = ()) -> MonitorAnswer:
         """Sends one sample and waits for its answer (at most ``answer_timeout_s``)."""
-        if self._stopped is not None and self._stopped.cause in ("stream_broken", "no_answer"):
-            return self._stopped
-        axes = tuple(moving) or self._moving
-        self._moving = tuple(moving)
+        latched, axes = self._begin(moving)
+        if latched is not None:
+            return latched
         self._requests.put(sample_pb(t_s, angles, velocities, moving))
         while True:
             try:
                 item = self._answers.get(timeout=self._timeout)
             except queue.Empty:
-                return self._latch(_broken(t_s, "no_answer", f"no answer from the guard at {self._target} "
-                                           f"within {self._timeout:.2f} s: stop", axes))
+                return self._no_answer(t_s, axes)
             if item is self._END or isinstance(item, grpc.RpcError):
-                detail = item.details() if isinstance(item, grpc.RpcError) else "closed by the daemon"
-                return self._latch(_broken(t_s, "stream_broken",
-                                           f"the monitor stream broke ({detail}): stop", axes))
-            if item.stop or item.t_s >= t_s:
-                if item.stop:
-                    self._stopped = self._stopped or item
-                return item
-
-    def _latch(self, a: MonitorAnswer) -> MonitorAnswer:
-        self._stopped = a
-        self.close()
-        return a
+                return self._broke(t_s, item.details() if isinstance(item, grpc.RpcError) else "closed by the daemon",
+                                   axes)
+            answer = self._answer(item, t_s)
+            if answer is not None:
+                return answer
 
     def __iter__(self) -> Iterator[MonitorAnswer]:
         """With ``samples=``: one answer per sample (dicts ``{"t_s", "a1".., "v": {..}, "moving": [..]}``)."""
-        if self._samples is None:
-            raise TypeError("iterate a monitor opened with samples=...")
-        for s in self._samples:
-            angles = {a: s[a] for a in _AXES if a in s}
-            yield self.sample(s["t_s"], angles, s.get("v"), s.get("moving", ()))
+        for t_s, angles, v, moving in self._dicts():
+            yield self.sample(t_s, angles, v, moving)
 
     def close(self) -> None:
         self._requests.put(self._END)
@@ -169,4 +205,73 @@ class Monitor:
         return self
 
     def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class AsyncMonitor(_Stream):
+    """:class:`Monitor` on ``grpc.aio``: ``await m.sample(...)``, ``async with``, ``async for``.
+
+    The same answers and the same fail-safe: a broken stream, or no answer within
+    ``answer_timeout_s``, comes back as a STOP answer, and that STOP is final."""
+
+    def __init__(self, stub, metadata, target: str, start: Optional[pb.MonitorStart] = None,
+                 samples: Optional[Iterable[Any]] = None, answer_timeout_s: float = 0.3):
+        super().__init__(target, answer_timeout_s, samples)
+        self._call = stub.MonitorMotion(metadata=metadata)
+        self._start = start
+
+    async def _details(self, err: BaseException) -> str:
+        if isinstance(err, grpc.RpcError):
+            return err.details()
+        try:  # a write to a finished call: the call's own status says why
+            return await asyncio.wait_for(self._call.details(), self._timeout) or "closed by the daemon"
+        except Exception:
+            return f"{type(err).__name__}: {err}"
+
+    async def sample(self, t_s: float, angles: Mapping[str, float],
+                     velocities: Optional[Mapping[str, float]] = None, moving: Sequence[str] = ()) -> MonitorAnswer:
+        """Sends one sample and waits for its answer (at most ``answer_timeout_s`` in all)."""
+        latched, axes = self._begin(moving)
+        if latched is not None:
+            return latched
+        request = sample_pb(t_s, angles, velocities, moving)
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + self._timeout
+        try:
+            if self._start is not None:
+                await asyncio.wait_for(self._call.write(pb.MonitorMotionRequest(start=self._start)), self._timeout)
+                self._start = None
+            await asyncio.wait_for(self._call.write(request), max(0.0, deadline - loop.time()))
+        except asyncio.TimeoutError:
+            return self._no_answer(t_s, axes)
+        except (grpc.RpcError, asyncio.InvalidStateError) as err:
+            return self._broke(t_s, await self._details(err), axes)
+        while True:
+            try:
+                item = await asyncio.wait_for(self._call.read(), max(0.0, deadline - loop.time()))
+            except asyncio.TimeoutError:
+                return self._no_answer(t_s, axes)
+            except grpc.RpcError as err:
+                return self._broke(t_s, err.details(), axes)
+            if item is grpc.aio.EOF:
+                return self._broke(t_s, "closed by the daemon", axes)
+            answer = self._answer(answer_from_pb(item), t_s)
+            if answer is not None:
+                return answer
+
+    def __aiter__(self) -> AsyncIterator[MonitorAnswer]:
+        """With ``samples=``: one answer per sample, as :meth:`Monitor.__iter__`."""
+        return self._iterate()
+
+    async def _iterate(self) -> AsyncIterator[MonitorAnswer]:
+        for t_s, angles, v, moving in self._dicts():
+            yield await self.sample(t_s, angles, v, moving)
+
+    def close(self) -> None:
+        self._call.cancel()
+
+    async def __aenter__(self) -> "AsyncMonitor":
+        return self
+
+    async def __aexit__(self, *exc) -> None:
         self.close()

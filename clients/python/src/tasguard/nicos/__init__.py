@@ -10,8 +10,10 @@ Only NICOS setups import this package (``device('tasguard.nicos.TasGuard', ...)`
   checked with all six angles at once, and which refuses every move of its axes while the guard
   is missing.
 
-Extension point: ``TasGuard.moveApproved(start, target)`` is called once per approved command,
-just before its axes start (e.g. to watch the motion).
+While the axes of an approved command move, :class:`~tasguard.nicos.watcher.MotionWatcher`
+streams their positions to the daemon's live motion monitor and stops them on its STOP or when the
+stream breaks (started by ``TasGuard.moveApproved(start, target)``, called once per approved
+command just before its axes start; the parameters ``watchmoves``, ``watchrate``, ``watchtimeout``).
 
 Setups to copy: :data:`SETUPS` (``tasguard.py``: guard and TAS; ``tasguard_demo.py``: virtual
 motors on the daemon's embedded default instrument).

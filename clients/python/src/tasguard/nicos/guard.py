@@ -17,6 +17,10 @@ Fail closed:
   again on each move of them and the move fails with the creation error;
 - the daemon down, hung or slow past ``rpctimeout``: refused within ``rpctimeout``.
 Stopping never asks the guard.
+
+While an approved command's axes move, a :class:`~tasguard.nicos.watcher.MotionWatcher` streams
+their positions to the daemon's live motion monitor and stops them on its STOP or when the stream
+breaks (``watchmoves``, ``watchrate``, ``watchtimeout``).
 """
 from __future__ import annotations
 
@@ -26,14 +30,15 @@ from contextlib import contextmanager
 from typing import Any, Dict, Iterable, List, Optional, Tuple
 
 from nicos import session
-from nicos.core import Attach, ConfigurationError, DeviceAlias, Moveable, Override, Param, dictof, floatrange, none_or, \
-    oneof, status
+from nicos.core import SIMULATION, Attach, ConfigurationError, DeviceAlias, Moveable, Override, Param, dictof, \
+    floatrange, none_or, oneof, status
 from nicos.core.mixins import IsController
 
 from ..client import AXES, GuardClient
 from ..integrations.nicos import MODES, TAS_MOTORS, MoveChecker, checked_map, describe
 from . import axes as ax
 from .commands import UNSUPPORTED, current_command
+from .watcher import MotionWatcher
 
 _SAME_DEG = 1e-6  # a device target within this of the command's is the command's
 
@@ -55,6 +60,13 @@ class TasGuard(IsController, Moveable):
                             type=floatrange(0.05, 600), default=2.0, unit="s"),
         "axismap": Param("device name -> tasguard axis a1..a6 (empty: mth mtt sth stt ath att, or a1..a6)",
                          type=dictof(str, oneof(*AXES)), default={}),
+        "watchmoves": Param("watch every approved move with the daemon's live motion monitor and stop its axes "
+                            "on STOP, on a broken stream or on a late answer", type=bool, default=True),
+        "watchrate": Param("samples per second streamed to the monitor while the axes move (the daemon stops "
+                           "a stream that is silent for its silence_timeout_s, 0.25 s by default)",
+                           type=floatrange(1, 100), default=10.0, unit="Hz"),
+        "watchtimeout": Param("a monitor answer later than this after its sample stops the axes",
+                              type=floatrange(0.05, 10), default=0.3, unit="s"),
         "offsetsigns": Param("device name -> +1 (value = hardware - offset, NICOS's convention) or -1, for "
                              "classes with their own doAdjust", type=dictof(str, oneof(1, -1)), default={}),
     }
@@ -73,6 +85,7 @@ class TasGuard(IsController, Moveable):
     _creation_failed = False
     _aliased = False
     _lost_alias = False
+    _watcher = None
 
     # --- creation ---------------------------------------------------------------------------
     def init(self):
@@ -80,6 +93,8 @@ class TasGuard(IsController, Moveable):
         self._axes: Dict[str, Any] = {}  # axis -> attached device (maybe an alias)
         self._real: Dict[str, Any] = {}  # axis -> device that really moves
         self._signs: Dict[str, int] = {}
+        self._watcher: Optional[MotionWatcher] = None
+        self._watch_lock = threading.Lock()
         self._preresolved = self._configured_axes()
         try:
             Moveable.init(self)
@@ -179,6 +194,8 @@ class TasGuard(IsController, Moveable):
         return GuardClient(self.address, token=token, tls=self.cafile, timeout_s=self.rpctimeout, retries=0)
 
     def doShutdown(self):
+        if self._watcher is not None:
+            self._watcher.cancel()
         if self._checker is not None:
             self._checker.client.close()
 
@@ -297,16 +314,31 @@ class TasGuard(IsController, Moveable):
         if still:
             what += f" (while {describe(still)} still moving)"
         decision = self._checker.check(start, target, what, started_at=begun)
-        self._local.last = (frame, key, decision) if frame is not None else None
         if decision[0]:
-            self.moveApproved(start, target)
+            try:
+                self.moveApproved(start, target)
+            except Exception as err:  # a move that should be watched and cannot be is refused
+                decision = False, f"collision guard refuses {what}: cannot watch the move: {type(err).__name__}: {err}"
+        self._local.last = (frame, key, decision) if frame is not None else None
         return decision
 
     def moveApproved(self, start: Dict[str, float], target: Dict[str, float]) -> None:
         """Called once per approved command, just before NICOS starts its axes: ``start`` has all
-        six axes, ``target`` the moving ones (axis -> physical deg). The place to begin watching
-        the motion (the axes' own status says when it ends; a command whose other devices are
-        then refused, e.g. by their limits, starts nothing). Must not raise or block."""
+        six axes, ``target`` the moving ones (axis -> physical deg). With ``watchmoves`` it starts
+        the :class:`~tasguard.nicos.watcher.MotionWatcher` of the command (replacing the previous
+        one, whose axes this command includes). Must not block; raising refuses the command."""
+        if not self.watchmoves or not target or session.mode == SIMULATION:
+            return
+        with self._watch_lock:
+            if self._watcher is not None:
+                self._watcher.cancel()
+            self._watcher = MotionWatcher(self, self._checker.client, start, target, self.motionmode,
+                                          self.watchrate, self.watchtimeout)
+
+    @property
+    def watcher(self) -> Optional[MotionWatcher]:
+        """The watcher of the last approved command (None before the first)."""
+        return self._watcher
 
     # --- what NICOS calls -----------------------------------------------------------------------
     def isAdevTargetAllowed(self, adev, adevtarget):

@@ -9,7 +9,10 @@
 #   * a TAS move (maw(tas, [h, k, l, E]), qscan, ...) sends all six computed angles at once, and
 #     nothing starts unless the daemon and every axis' limits allow all six;
 #   * if the guard is misconfigured, missing or cannot be created, or the daemon is down, slow
-#     or hung, moves are refused with the reason (within `rpctimeout`). stop() is never asked.
+#     or hung, moves are refused with the reason (within `rpctimeout`). stop() is never asked;
+#   * while the axes move, a watcher streams their positions to the daemon's live monitor and
+#     stops them when it says STOP (a motor stalled or slower than the daemon models) or when
+#     the daemon stops answering.
 #
 # The angles in the daemon's instrument file are PHYSICAL angles: what each motor reads with its
 # NICOS offset at 0, with the same sign. `adjust(stt, ...)` and `setalign` change offsets; the
@@ -35,6 +38,12 @@ devices = dict(
         # how the motors drive, as the daemon models it: 'simultaneous' (NICOS starts all axes of
         # one command together), 'sequential' or 'linear'
         motionmode = 'simultaneous',
+        # while an approved move runs, stream the axes' positions to the daemon's live motion
+        # monitor and stop them on its STOP, on a broken stream or on an answer later than
+        # watchtimeout (s); watchrate (Hz) must stay above 4 (the daemon's silence timeout 0.25 s)
+        watchmoves = True,
+        watchrate = 10.0,
+        watchtimeout = 0.3,
         # device name -> tasguard axis, only if your motors are not called mth mtt sth stt ath att
         # axismap = {'m2t': 'a2', 's2t': 'a4', ...},   # then list all six
         # bearer token (if the daemon has one) and TLS root certificate
