@@ -127,6 +127,9 @@ def test_nominal_move_is_watched_to_its_end_and_never_stopped(demo):
     assert all(a.advice == "CONTINUE" and a.clearance_m > 0 for a in answers)
     assert {"a2", "a4"} <= set(answers[len(answers) // 2].moving_axes)
     assert not [m for lvl, m in lines.lines if lvl >= logging.ERROR]
+    rtt = sorted(w.round_trips_s)
+    print(f"nominal: {len(answers)} samples, sample -> answer p50 {1e3 * rtt[len(rtt) // 2]:.2f} ms, "
+          f"max {1e3 * rtt[-1]:.2f} ms")
 
 
 def assert_stopped_before_the_pillar(guard, lines, client, causes):
@@ -183,11 +186,14 @@ def test_daemon_killed_mid_move_stops_the_axes(tmp_path):
     d = conftest.Daemon(args=("--instrument", instrument(tmp_path / "pillar.toml")))
     try:
         with watched(d.target, tmp_path) as (guard, lines):
-            w = fault_mid_move(guard, lambda: (d.proc.send_signal(signal.SIGKILL), d.proc.wait(timeout=30)))
+            killed = []
+            w = fault_mid_move(guard, lambda: (killed.append(time.monotonic()), d.proc.send_signal(signal.SIGKILL),
+                                               d.proc.wait(timeout=30)))
             assert w.stopped is not None and w.stopped.cause in ("stream_broken", "no_answer"), w.stopped
             errors = [m for lvl, m in lines.lines if lvl >= logging.ERROR]
             assert errors and errors[0].startswith("collision monitor: STOP, stopping mtt, stt"), errors
             assert "stream broke" in errors[0] or "no answer" in errors[0], errors
+            print(f"killed: {w.stopped.cause} {w.stopped.t_s - killed[0]:.3f} s after the kill")
     finally:
         d.stop()
 

@@ -53,6 +53,8 @@ class MotionWatcher:
         self._cancelled = threading.Event()
         #: The answers so far (the last 100,000), for inspection.
         self.answers: Deque[MonitorAnswer] = deque(maxlen=100_000)
+        #: Seconds from reading a sample to having its answer, per sample (as ``answers``).
+        self.round_trips_s: Deque[float] = deque(maxlen=100_000)
         #: Why the axes were stopped (the STOP answer, or the failure), None while they were not.
         self.stopped: Optional[MonitorAnswer] = None
         #: The devices it called stop() on.
@@ -92,6 +94,7 @@ class MotionWatcher:
                 if self._cancelled.is_set():
                     return  # replaced meanwhile: the newer watcher answers for these axes
                 self.answers.append(answer)
+                self.round_trips_s.append(self._clock() - now)
                 if answer.stop:
                     self._halt(answer, busy)
                     return
