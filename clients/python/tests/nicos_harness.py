@@ -43,13 +43,15 @@ def start_session():
     return session
 
 
-def shipped_setups(tmp_dir, address, rpctimeout=2.0, extra_guard="", demo_replace=None):
+def shipped_setups(tmp_dir, address, rpctimeout=2.0, extra_guard="", demo_replace=None, watch=True):
     """Copies the shipped setups into ``tmp_dir`` with the daemon ``address`` and ``rpctimeout``.
     ``extra_guard``: more lines for the guard's device() call; ``demo_replace``: (old, new)
-    replacements in the demo setup."""
+    replacements in the demo setup; ``watch=False``: the guard's motion watcher off."""
     os.makedirs(tmp_dir, exist_ok=True)
     text = open(os.path.join(tgn.SETUPS, "tasguard.py")).read()
     text, n = re.subn(r"address = '[^']*',", f"address = {address!r},", text)
+    assert n == 1
+    text, n = re.subn(r"watchmoves = True,", f"watchmoves = {bool(watch)!r},", text)
     assert n == 1
     text, n = re.subn(r"rpctimeout = [0-9.]+,", f"rpctimeout = {rpctimeout!r},{extra_guard}", text)
     assert n == 1

@@ -83,3 +83,28 @@ def test_ctl_command_file_and_bad_lines(daemon, tmp_path):
     r = run_ctl("--target", daemon.target, "monitor", "--from-file", str(path), "--no-pace")
     assert r.returncode == 3
     assert "samples.jsonl:1: unknown key 'a7'" in r.stderr
+
+
+def test_an_obstacle_added_mid_move_is_used_from_the_next_sample(client):
+    """a4 turns at -1 deg/s from -100 (a2 = 90): clear for a long while. A pillar added 3 m from
+    the sample, 24.5 deg ahead of the analyser arm (its shielding, r = 1 m, touches it within 23 deg),
+    is about a second ahead: the next answer is a STOP naming it."""
+    pillar = {"name": "monitor-probe pillar", "cylinder": {"base_m": [-2.5277, -6.1995, 0.0], "radius_m": 0.2,
+                                                           "height_m": 2.0}}
+
+    def at(t):
+        return {"a1": 45.0, "a2": 90.0, "a3": 45.0, "a4": -100.0 - t, "a5": 45.0, "a6": 90.0}
+    added = False
+    try:
+        with client.monitor() as m:
+            for k in range(6):
+                a = m.sample(0.1 * k, at(0.1 * k), velocities={"a4": -1.0}, moving=["a4"])
+                assert a.advice == "CONTINUE" and a.time_to_contact_s is None, a.reason
+            added = client.update_obstacles(add=[pillar]).applied
+            assert added
+            a = m.sample(0.6, at(0.6), velocities={"a4": -1.0}, moving=["a4"])
+        assert a.stop and a.cause == "contact_ahead", a.reason
+        assert "monitor-probe pillar" in a.contact_bodies and a.time_to_contact_s < 2.0, a
+    finally:
+        if added:
+            client.update_obstacles(remove=[pillar["name"]])

@@ -61,7 +61,9 @@ def test_hung_daemon_refuses_within_the_deadline(tmp_path):
 
 
 def test_stop_is_never_blocked_while_a_check_hangs(proxy, tmp_path):
-    h.load(h.shipped_setups(str(tmp_path), proxy.address, rpctimeout=RPCTIMEOUT), instant=False)
+    # the motion watcher off: its samples would be swallowed too, and this test must know when the
+    # check itself is in flight (test_nicos_watch.py: a hung daemon mid-move stops the axes)
+    h.load(h.shipped_setups(str(tmp_path), proxy.address, rpctimeout=RPCTIMEOUT, watch=False), instant=False)
     try:
         stt = h.dev("stt")
         stt.speed = 1.0

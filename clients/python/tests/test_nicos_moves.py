@@ -205,10 +205,13 @@ def test_one_rpc_per_command(demo):
     real = guard._checker.client
     calls = []
 
-    class Counting:  # the real client, counted
+    class Counting:  # the real client, its checks counted
         def validate_move(self, *a, **kw):
             calls.append(a)
             return real.validate_move(*a, **kw)
+
+        def monitor(self, *a, **kw):  # the motion watcher's stream, not a check
+            return real.monitor(*a, **kw)
 
     guard._checker.client = Counting()
     try:

@@ -26,6 +26,7 @@ import conftest
 import nicos_harness as h
 from nicos.commands.device import move
 from nicos.core import status
+from test_nicos_cache import cache  # noqa: F401  (the nicos-cache process fixture)
 
 SPEED = 3.0  # deg/s of mtt and stt, here and in the daemon's instrument file
 START = {"a1": 45.0, "a2": 90.0, "a3": 45.0, "a4": -90.0, "a5": 45.0, "a6": 90.0}
@@ -66,9 +67,14 @@ class Lines(logging.Handler):
 
 
 @contextmanager
-def watched(address, tmp_path):
-    """The demo session on ``address``, motors moving at SPEED; yields (guard, log lines)."""
-    h.load(h.shipped_setups(str(tmp_path), address, rpctimeout=5.0), instant=False)
+def watched(address, tmp_path, cache=None):
+    """The demo session on ``address`` (with a NICOS ``cache`` if given), motors moving at SPEED;
+    yields (guard, log lines)."""
+    setups = h.shipped_setups(str(tmp_path), address, rpctimeout=5.0)
+    if cache:
+        h.write_setup(setups, "cached", f"includes = ['tasguard_demo']\nsysconfig = dict(cache = {cache!r})\n")
+    s = h.load(setups, "cached" if cache else "tasguard_demo", instant=False)
+    assert (s.cache is not None) == bool(cache)
     for name in h.AXIS_DEVICES:
         h.dev(name)._base_loop_delay = 0.02
     h.dev("mtt").speed = h.dev("stt").speed = SPEED
@@ -170,6 +176,19 @@ def test_monochromator_falling_behind_stops_both_axes_before_the_pillar(demo, pi
           f"a4 = {end['a4']:.2f}: {w.stopped.reason}")
 
 
+def test_with_a_nicos_cache_the_stalled_monochromator_is_stopped_too(pillar_daemon, cache, tmp_path):
+    """The same with a real nicos-cache: positions and status come from the cache where they are
+    younger than one sample interval."""
+    with watched(pillar_daemon.target, tmp_path, cache=cache) as (guard, lines):
+        move(h.dev("mtt"), TARGET["mtt"], h.dev("stt"), TARGET["stt"])
+        time.sleep(0.5)
+        h.dev("mtt").stop()
+        with pillar_daemon.client() as c:
+            w, end = assert_stopped_before_the_pillar(guard, lines, c, ("contact_ahead", "off_trajectory"))
+            assert not c.validate_move(end, {"a4": TARGET["stt"]}).safe
+    assert end["a2"] < 95 and "pillar" in w.stopped.reason, w.stopped.reason
+
+
 def fault_mid_move(guard, fault):
     """Starts the nominal move, injects ``fault`` after 1 s; the watcher once the axes stopped."""
     move(h.dev("mtt"), TARGET["mtt"], h.dev("stt"), TARGET["stt"])
@@ -220,11 +239,7 @@ def test_instant_moves_end_their_watch_and_watchmoves_off_starts_none(pillar_dae
         assert w is not None and w.join(BOUND_S) and w.stopped is None
     finally:
         h.unload()
-    off = h.shipped_setups(str(tmp_path / "off"), pillar_daemon.target, rpctimeout=5.0)
-    text = open(os.path.join(off, "tasguard.py")).read()
-    assert text.count("watchmoves = True,") == 1
-    h.write_setup(off, "tasguard", text.replace("watchmoves = True,", "watchmoves = False,"))
-    h.load(off)
+    h.load(h.shipped_setups(str(tmp_path / "off"), pillar_daemon.target, rpctimeout=5.0, watch=False))
     try:
         move(h.dev("stt"), -96)
         assert h.dev("tasguard").watcher is None

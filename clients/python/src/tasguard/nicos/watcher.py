@@ -7,9 +7,10 @@ approved command, in a thread of its own, before the axes start. It sends the dr
 validated (all six start angles, the targets, the motion mode), then a sample every
 ``1 / watchrate`` seconds: the physical angles of the six axes (``read(maxage)``, from the cache
 where it holds a value younger than one sample interval, else from the device) and the axes whose
-status is BUSY. It ends when none of them is BUSY any more after the move began (or the axes are
-at their targets, or they have not started within ``START_GRACE_S`` of the check: a command that
-NICOS refused later starts nothing). A newer approved command replaces it (that command includes
+status is BUSY. It ends, at the first sample where none of them is BUSY, once the move began (or
+the axes are at their targets, or they have not started within ``START_GRACE_S`` of the check: a
+command that NICOS refused later starts nothing); that sample is not sent (the motion is over, and
+an instant move's jump to its target would read as a very fast motion). A newer approved command replaces it (that command includes
 the axes still moving); the replaced watcher stops nothing.
 
 Stopping: on a STOP answer, on a broken stream, on no answer within ``watchtimeout``, and on any
@@ -90,6 +91,11 @@ class MotionWatcher:
             while not self._cancelled.is_set():
                 now = self._clock()
                 angles, busy = self.sample()
+                if not busy and (began or self._at_targets(angles) or now - self._t0 > START_GRACE_S):
+                    # over (nothing left to stop): an instant move's jump to its target is not sent
+                    self._guard.log.debug("collision monitor: %s done, %d samples", describe_axes(self._target),
+                                          len(self.answers))
+                    return
                 answer = m.sample(now, angles, moving=busy)
                 if self._cancelled.is_set():
                     return  # replaced meanwhile: the newer watcher answers for these axes
@@ -99,10 +105,6 @@ class MotionWatcher:
                     self._halt(answer, busy)
                     return
                 began = began or bool(busy)
-                if not busy and (began or self._at_targets(angles) or now - self._t0 > START_GRACE_S):
-                    self._guard.log.debug("collision monitor: %s done, %d samples", describe_axes(self._target),
-                                          len(self.answers))
-                    return
                 due = max(due + self._period, self._clock())
                 self._cancelled.wait(due - self._clock())
 
