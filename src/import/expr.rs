@@ -1,17 +1,7 @@
 //! Values in TAS-Paths files: variable substitution (plain text, longer names first),
-//! arithmetic expressions (via `meval`) and vectors of expressions.
-//!
-//! Expressions: `+ - * / % ^` (`*`, `/`, `%` left to right, `%` the floating-point remainder;
-//! `^` binds tighter than a unary sign, so `-2^2` is -4, as in TAS-Paths), parentheses, `pi`
-//! and `e`, and the functions sqrt, sin, cos, tan, asin, acos, atan, atan2(y, x), exp,
-//! log (natural, as in TAS-Paths), ln, log10, abs, pow(x, y), plus meval's other built-ins
-//! (sinh, cosh, tanh, floor, ceil, round, min, max, ...). Trigonometric functions use radians.
-//!
-//! Where TAS-Paths and meval differ we refuse rather than guess: a chained power `a^b^c`
-//! (TAS-Paths: `(a^b)^c`, meval: `a^(b^c)`) is an error asking for parentheses, and so is an
-//! unknown name (TAS-Paths silently reads it as 0). meval was chosen over exmex (whose unary
-//! minus binds tighter than `^` and whose `%` does not group left to right) and evalexpr
-//! (AGPL, integer division on integer literals); it is isolated here behind [`eval`].
+//! arithmetic expressions (our own parser, [`super::arith`]) and vectors of expressions.
+
+pub(crate) use super::arith::eval;
 
 /// Substitutes every variable by its text, longer names first (ties by name), each over the
 /// result of the previous ones: plain text, not token-aware, as TAS-Paths does. Warns once
@@ -60,125 +50,6 @@ impl Substitution {
 
     pub fn is_empty(&self) -> bool {
         self.vars.is_empty()
-    }
-}
-
-/// meval's built-ins plus the names TAS-Paths has and meval lacks (`log` is natural).
-fn context() -> meval::Context<'static> {
-    let mut c = meval::Context::new();
-    c.func("log", f64::ln)
-        .func("log10", f64::log10)
-        .func("log2", f64::log2)
-        .func2("pow", f64::powf);
-    c
-}
-
-/// meval does not read numbers written as `.5`; put a 0 in front of such a dot.
-fn leading_zeros(expr: &str) -> String {
-    let mut out = String::with_capacity(expr.len() + 2);
-    let mut prev: Option<char> = None;
-    for ch in expr.chars() {
-        if ch == '.' && !prev.is_some_and(|p| p.is_ascii_alphanumeric() || p == '_') {
-            out.push('0');
-        }
-        out.push(ch);
-        if !ch.is_whitespace() {
-            prev = Some(ch);
-        } else {
-            prev = None;
-        }
-    }
-    out
-}
-
-/// Skips blanks from `i`.
-fn skip_ws(b: &[u8], mut i: usize) -> usize {
-    while i < b.len() && b[i].is_ascii_whitespace() {
-        i += 1;
-    }
-    i
-}
-
-/// Skips a parenthesised group starting at `b[i] == b'('`.
-fn skip_group(b: &[u8], mut i: usize) -> usize {
-    let mut depth = 0;
-    while i < b.len() {
-        match b[i] {
-            b'(' => depth += 1,
-            b')' => {
-                depth -= 1;
-                if depth == 0 {
-                    return i + 1;
-                }
-            }
-            _ => {}
-        }
-        i += 1;
-    }
-    i
-}
-
-/// True for `a^b^c`: some `^` whose operand is followed by another `^`.
-fn chained_power(expr: &str) -> bool {
-    let b = expr.as_bytes();
-    for (k, _) in expr.match_indices('^') {
-        let mut i = skip_ws(b, k + 1);
-        while i < b.len() && (b[i] == b'-' || b[i] == b'+' || b[i].is_ascii_whitespace()) {
-            i += 1;
-        }
-        if i < b.len() && b[i] == b'(' {
-            i = skip_group(b, i);
-        } else {
-            let start = i;
-            while i < b.len() {
-                let c = b[i];
-                let exp_sign = (c == b'-' || c == b'+')
-                    && i > start
-                    && (b[i - 1] == b'e' || b[i - 1] == b'E')
-                    && b[start].is_ascii_digit();
-                if c.is_ascii_alphanumeric() || c == b'_' || c == b'.' || exp_sign {
-                    i += 1;
-                } else {
-                    break;
-                }
-            }
-            let j = skip_ws(b, i);
-            if j < b.len() && b[j] == b'(' {
-                i = skip_group(b, j);
-            }
-        }
-        let i = skip_ws(b, i);
-        if i < b.len() && b[i] == b'^' {
-            return true;
-        }
-    }
-    false
-}
-
-/// Evaluates one expression. The error is a short human description.
-pub(crate) fn eval(expr: &str) -> Result<f64, String> {
-    let e = expr.trim();
-    if e.is_empty() {
-        return Err("empty value".into());
-    }
-    if chained_power(e) {
-        return Err(
-            "a chained power a^b^c is ambiguous (TAS-Paths reads it as (a^b)^c): \
-                    write the parentheses"
-                .into(),
-        );
-    }
-    let v = meval::eval_str_with_context(leading_zeros(e), context()).map_err(|err| match err {
-        meval::Error::UnknownVariable(name) => format!("unknown name '{name}'"),
-        meval::Error::Function(name, meval::FuncEvalError::UnknownFunction) => {
-            format!("unknown function '{name}'")
-        }
-        other => other.to_string(),
-    })?;
-    if v.is_finite() {
-        Ok(v)
-    } else {
-        Err(format!("evaluates to {v}"))
     }
 }
 

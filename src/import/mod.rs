@@ -21,6 +21,7 @@
 //!   kinematics from `dM`, `dA`, the lattice, the plane and `kf_fixed` with `kf`/`ki`, and the
 //!   configuration-space settings follow TAS-Paths' GUI (1° × 0.5° grid, a3 = a4/2, 5° clearance).
 
+mod arith;
 mod contacts;
 mod expr;
 mod taspaths;
