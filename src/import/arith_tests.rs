@@ -83,7 +83,11 @@ impl Tree {
             }
             Tree::Bin(op, l, r) => {
                 let lv = self.level();
-                let gap = if pick(noise) % 3 == 0 { " " } else { "" };
+                let gap = if pick(noise).is_multiple_of(3) {
+                    " "
+                } else {
+                    ""
+                };
                 let (l, r) = (l.operand(lv, noise), r.operand(lv + 1, noise));
                 format!("{l}{gap}{}{gap}{r}", *op as char)
             }
@@ -92,7 +96,7 @@ impl Tree {
                 format!("{f}({})", a.join(", "))
             }
         };
-        if pick(noise) % 7 == 0 {
+        if pick(noise).is_multiple_of(7) {
             format!("({text})")
         } else {
             text
