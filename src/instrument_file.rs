@@ -198,6 +198,14 @@ mod tests {
         assert!(!inst.pairs.is_empty());
     }
 
+    /// The 1-based line of the default instrument file that first contains `needle`.
+    fn default_line_with(needle: &str) -> usize {
+        let at = DEFAULT_INSTRUMENT_TOML
+            .lines()
+            .position(|l| l.contains(needle));
+        at.expect("the default file has it") + 1
+    }
+
     fn bad(edit: impl Fn(&str) -> String) -> ConfigError {
         let text = edit(DEFAULT_INSTRUMENT_TOML);
         instrument_from_toml(&text, "x.toml").expect_err("must fail")
@@ -206,11 +214,7 @@ mod tests {
     #[test]
     fn bad_number_names_line_and_key() {
         let e = bad(|t| t.replacen("speed_deg_per_s = 0.5", "speed_deg_per_s = \"fast\"", 1));
-        let line = DEFAULT_INSTRUMENT_TOML
-            .lines()
-            .position(|l| l.contains("speed_deg_per_s = 0.5"))
-            .unwrap()
-            + 1;
+        let line = default_line_with("speed_deg_per_s = 0.5");
         assert_eq!(e.line, Some(line));
         assert_eq!(e.key.as_deref(), Some("speed_deg_per_s"));
         assert!(
@@ -224,11 +228,7 @@ mod tests {
     fn nan_speed_is_refused_with_its_key() {
         let e = bad(|t| t.replacen("speed_deg_per_s = 0.5", "speed_deg_per_s = nan", 1));
         assert_eq!(e.key.as_deref(), Some("axes.a2.speed_deg_per_s"));
-        let line = DEFAULT_INSTRUMENT_TOML
-            .lines()
-            .position(|l| l.contains("speed_deg_per_s = 0.5"))
-            .unwrap()
-            + 1;
+        let line = default_line_with("speed_deg_per_s = 0.5");
         assert_eq!(e.line, Some(line));
     }
 
@@ -253,11 +253,7 @@ mod tests {
     fn bad_body_field_points_at_the_body() {
         let e = bad(|t| t.replacen("radius_m = 0.25", "radius_m = -0.25", 1));
         assert_eq!(e.key.as_deref(), Some("bodies[5].cylinder.radius_m"));
-        let line = DEFAULT_INSTRUMENT_TOML
-            .lines()
-            .position(|l| l.contains("radius_m = 0.25"))
-            .unwrap()
-            + 1;
+        let line = default_line_with("radius_m = 0.25");
         assert_eq!(e.line, Some(line));
     }
 }

@@ -6,7 +6,7 @@ use super::pb;
 use super::status::{invalid, out_of_range};
 use crate::collision::{Contact, DriveCommand, MotionMode, Outcome, Verdict};
 use crate::engine::Versions;
-use crate::kinematics::{Hkle, Kinematics, Senses};
+use crate::kinematics::{Hkle, Kinematics};
 use crate::model::params::{BodyParams, BoxParams, CapsuleParams, CylinderParams, SphereParams};
 use crate::model::{Axis, Instrument, PartialPose, Pose};
 
@@ -176,13 +176,9 @@ pub fn versions(v: &Versions) -> pb::Versions {
     }
 }
 
-pub fn kinematics(inst: &Instrument) -> Result<Kinematics, Status> {
-    let senses = Senses {
-        mono: inst.axis(Axis::A2).sense,
-        sample: inst.axis(Axis::A4).sense,
-        ana: inst.axis(Axis::A6).sense,
-    };
-    Kinematics::new(&inst.params.kinematics, senses)
+/// The instrument's kinematics (built with it), or FAILED_PRECONDITION saying what is wrong.
+pub fn kinematics(inst: &Instrument) -> Result<&Kinematics, Status> {
+    inst.kinematics()
         .map_err(|e| Status::failed_precondition(format!("instrument kinematics: {e}")))
 }
 
@@ -224,13 +220,8 @@ fn pb_vec3(v: [f64; 3]) -> Option<pb::Vec3> {
 pub fn obstacle(o: &pb::Obstacle, field: &str) -> Result<BodyParams, Status> {
     use pb::obstacle::Shape;
     let mut b = BodyParams {
-        name: o.name.clone(),
-        frame: None,
         padding_m: o.padding_m,
-        cuboid: None,
-        cylinder: None,
-        sphere: None,
-        capsule: None,
+        ..BodyParams::named(o.name.clone())
     };
     match &o.shape {
         Some(Shape::Box(x)) => {

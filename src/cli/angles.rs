@@ -7,9 +7,8 @@ use serde_json::json;
 
 use super::args::{numbers, InputError};
 use super::output::{emit, load, pose_json, Failure};
-use crate::kinematics::{Hkle, Kinematics, KinematicsError, Senses};
+use crate::kinematics::{Hkle, Kinematics, KinematicsError};
 use crate::model::params::FixedK;
-use crate::model::Axis;
 
 #[derive(Args, Debug)]
 pub struct AnglesArgs {
@@ -63,13 +62,8 @@ pub fn run_angles(a: AnglesArgs) -> Result<i32, Failure> {
     };
     p.fixed = fixed;
     p.k_fixed_per_angstrom = k;
-    let senses = Senses {
-        mono: inst.axis(Axis::A2).sense,
-        sample: inst.axis(Axis::A4).sense,
-        ana: inst.axis(Axis::A6).sense,
-    };
-    let kin =
-        Kinematics::new(&p, senses).map_err(|e| InputError::new(kin_field(&e), e.to_string()))?;
+    let kin = Kinematics::new(&p, inst.senses())
+        .map_err(|e| InputError::new(kin_field(&e), e.to_string()))?;
     let v = numbers("hkl", &a.hkl, 3)?;
     let r = kin
         .angles(Hkle::new(v[0], v[1], v[2], a.energy))

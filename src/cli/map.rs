@@ -38,13 +38,11 @@ fn checked_step(field: &str, v: f64) -> Result<f64, InputError> {
 /// Builds the instrument, checker and map for `plan` / `cspace`.
 pub fn build_map(m: &MapArgs) -> Result<(Arc<Instrument>, StateChecker, PlannerMap), Failure> {
     let inst = load(&m.instrument)?;
-    let c = &inst.params.cspace;
-    let dx = checked_step("resolution", m.resolution.unwrap_or(c.resolution_deg))?;
+    let (rx, ry) = inst.params.cspace.resolution_xy_deg();
+    let dx = checked_step("resolution", m.resolution.unwrap_or(rx))?;
     let dy = checked_step(
         "resolution_y",
-        m.resolution_y
-            .or(m.resolution)
-            .unwrap_or(c.resolution_y_deg.unwrap_or(c.resolution_deg)),
+        m.resolution_y.or(m.resolution).unwrap_or(ry),
     )?;
     let checker = StateChecker::new(inst.clone());
     let map = PlannerMap::build(&checker, dx, dy)

@@ -7,7 +7,7 @@ use super::args::{full_pose, parse_angles, parse_speeds, within_limits, InputErr
 use super::map::{build_map, MapArgs};
 use super::output::{emit, pose_json, Failure};
 use crate::export::{export, ExportFormat};
-use crate::model::{Axis, Instrument, Pose};
+use crate::model::{Instrument, Pose};
 use crate::planner::{plan, PlanOutcome, PlanRequest, Strategy};
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -60,7 +60,7 @@ pub struct PlanArgs {
 }
 
 fn pose_from_hkle(inst: &Instrument, field: &str, text: &str) -> Result<Pose, InputError> {
-    use crate::kinematics::{Hkle, Kinematics, Senses};
+    use crate::kinematics::Hkle;
     let v: Vec<f64> = text
         .split(',')
         .map(|s| s.trim().parse::<f64>())
@@ -72,12 +72,8 @@ fn pose_from_hkle(inst: &Instrument, field: &str, text: &str) -> Result<Pose, In
             format!("expected h,k,l,E, got '{text}'"),
         ));
     }
-    let senses = Senses {
-        mono: inst.axis(Axis::A2).sense,
-        sample: inst.axis(Axis::A4).sense,
-        ana: inst.axis(Axis::A6).sense,
-    };
-    let kin = Kinematics::new(&inst.params.kinematics, senses)
+    let kin = inst
+        .kinematics()
         .map_err(|e| InputError::new("kinematics", e.to_string()))?;
     let a = kin
         .angles(Hkle::new(v[0], v[1], v[2], v[3]))

@@ -180,36 +180,28 @@ mod tests {
         Body::from_params(&p, true, "t").unwrap()
     }
 
-    fn bare(name: &str) -> BodyParams {
-        BodyParams {
-            name: name.into(),
-            frame: None,
-            padding_m: 0.0,
-            cuboid: None,
-            cylinder: None,
-            sphere: None,
-            capsule: None,
-        }
-    }
-
     fn boxed(c: [f64; 3], s: [f64; 3], yaw: f64) -> Body {
-        let mut p = bare("box");
-        p.cuboid = Some(BoxParams {
+        let cuboid = BoxParams {
             center_m: c,
             size_m: s,
             yaw_deg: yaw,
-        });
-        body(p)
+        };
+        body(BodyParams {
+            cuboid: Some(cuboid),
+            ..BodyParams::named("box")
+        })
     }
 
     fn cyl(base: [f64; 3], r: f64, h: f64) -> Body {
-        let mut p = bare("cyl");
-        p.cylinder = Some(CylinderParams {
+        let cylinder = CylinderParams {
             base_m: base,
             radius_m: r,
             height_m: h,
-        });
-        body(p)
+        };
+        body(BodyParams {
+            cylinder: Some(cylinder),
+            ..BodyParams::named("cyl")
+        })
     }
 
     /// Our signed distance against parry's distance (apart) and depth (overlapping), at a

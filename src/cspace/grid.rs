@@ -106,12 +106,8 @@ impl PlaneSpec {
     /// [`Self::for_instrument`] at the instrument's own `cspace` resolution
     /// (`resolution_deg` in x, `resolution_y_deg` or else `resolution_deg` in y).
     pub fn default_for(inst: &Instrument) -> PlaneSpec {
-        let c = &inst.params.cspace;
-        PlaneSpec::for_instrument(
-            inst,
-            c.resolution_deg,
-            c.resolution_y_deg.unwrap_or(c.resolution_deg),
-        )
+        let (dx, dy) = inst.params.cspace.resolution_xy_deg();
+        PlaneSpec::for_instrument(inst, dx, dy)
     }
 
     pub fn x_of(&self, i: usize) -> f64 {

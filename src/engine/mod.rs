@@ -71,11 +71,7 @@ impl GuardSettings {
 
     /// The grid step of the instrument file's `[cspace]` section.
     pub fn with_resolution_of(mut self, params: &crate::model::InstrumentParams) -> Self {
-        let c = &params.cspace;
-        self.resolution_deg = (
-            c.resolution_deg,
-            c.resolution_y_deg.unwrap_or(c.resolution_deg),
-        );
+        self.resolution_deg = params.cspace.resolution_xy_deg();
         self
     }
 }

@@ -95,15 +95,7 @@ pub(crate) fn boolean(el: &Element) -> Result<Option<bool>, ImportError> {
 
 /// One primitive as a body (without name); `None` for an element that is not a primitive.
 pub(crate) fn primitive(el: &Element) -> Result<Option<(Kind, BodyParams)>, ImportError> {
-    let empty = BodyParams {
-        name: String::new(),
-        frame: None,
-        padding_m: 0.0,
-        cuboid: None,
-        cylinder: None,
-        sphere: None,
-        capsule: None,
-    };
+    let empty = BodyParams::named("");
     let out = match el.name.as_str() {
         "box" => {
             let p1: [f64; 3] = vector(el, "pos1")?;

@@ -391,101 +391,71 @@ fn invalid_parameters_name_the_field() {
     };
     let g = golden_params;
     let s = GOLDEN_SENSES;
+    // One parameter changed at a time; the field the error must name.
+    let with = |edit: fn(&mut KinematicsParams)| {
+        let mut p = g();
+        edit(&mut p);
+        p
+    };
     let cases: Vec<(KinematicsParams, Senses, &str)> = vec![
         (
-            KinematicsParams {
-                lattice_angstrom: [8.9, -1.0, 8.9],
-                ..g()
-            },
+            with(|p| p.lattice_angstrom = [8.9, -1.0, 8.9]),
             s,
             "kinematics.lattice_angstrom",
         ),
         (
-            KinematicsParams {
-                lattice_angstrom: [8.9, f64::NAN, 8.9],
-                ..g()
-            },
+            with(|p| p.lattice_angstrom = [8.9, f64::NAN, 8.9]),
             s,
             "kinematics.lattice_angstrom",
         ),
         (
-            KinematicsParams {
-                lattice_angles_deg: [10.0, 10.0, 100.0],
-                ..g()
-            },
+            with(|p| p.lattice_angles_deg = [10.0, 10.0, 100.0]),
             s,
             "kinematics.lattice_angles_deg",
         ),
         (
-            KinematicsParams {
-                lattice_angles_deg: [90.0, 90.0, 180.0],
-                ..g()
-            },
+            with(|p| p.lattice_angles_deg = [90.0, 90.0, 180.0]),
             s,
             "kinematics.lattice_angles_deg",
         ),
         (
-            KinematicsParams {
-                plane_b: [2.0, 2.0, 0.0],
-                ..g()
-            },
+            with(|p| p.plane_b = [2.0, 2.0, 0.0]),
             s,
             "kinematics.plane_b",
         ),
         (
-            KinematicsParams {
-                plane_a: [0.0, 0.0, 0.0],
-                ..g()
-            },
+            with(|p| p.plane_a = [0.0, 0.0, 0.0]),
             s,
             "kinematics.plane_a",
         ),
         (
-            KinematicsParams {
-                plane_a: [f64::INFINITY, 0.0, 0.0],
-                ..g()
-            },
+            with(|p| p.plane_a = [f64::INFINITY, 0.0, 0.0]),
             s,
             "kinematics.plane_a",
         ),
         (
-            KinematicsParams {
-                mono_d_angstrom: 0.0,
-                ..g()
-            },
+            with(|p| p.mono_d_angstrom = 0.0),
             s,
             "kinematics.mono_d_angstrom",
         ),
         (
-            KinematicsParams {
-                ana_d_angstrom: -3.0,
-                ..g()
-            },
+            with(|p| p.ana_d_angstrom = -3.0),
             s,
             "kinematics.ana_d_angstrom",
         ),
         (
-            KinematicsParams {
-                k_fixed_per_angstrom: 0.0,
-                ..g()
-            },
+            with(|p| p.k_fixed_per_angstrom = 0.0),
+            s,
+            "kinematics.k_fixed_per_angstrom",
+        ),
+        // The analyser cannot reflect kf = 0.5 Å⁻¹ (needs k ≥ π/d ≈ 0.936).
+        (
+            with(|p| p.k_fixed_per_angstrom = 0.5),
             s,
             "kinematics.k_fixed_per_angstrom",
         ),
         (
-            // The analyser cannot reflect kf = 0.5 Å⁻¹ (needs k ≥ π/d ≈ 0.936).
-            KinematicsParams {
-                k_fixed_per_angstrom: 0.5,
-                ..g()
-            },
-            s,
-            "kinematics.k_fixed_per_angstrom",
-        ),
-        (
-            KinematicsParams {
-                a3_offset_deg: f64::NAN,
-                ..g()
-            },
+            with(|p| p.a3_offset_deg = f64::NAN),
             s,
             "kinematics.a3_offset_deg",
         ),
@@ -581,6 +551,31 @@ fn reachable_or_skip<T>(r: Result<T, KinematicsError>) -> Option<T> {
     }
 }
 
+/// [`setup`] and the wave numbers for `e_mev`; the case is rejected where either is impossible.
+fn setup_with_k(
+    p: &KinematicsParams,
+    s: Senses,
+    e_mev: f64,
+) -> Result<(Kinematics, f64, f64), TestCaseError> {
+    let k = setup(p, s);
+    prop_assume!(k.is_some());
+    let k = k.unwrap();
+    let ks = reachable_or_skip(k.wave_numbers(p.fixed, p.k_fixed_per_angstrom, e_mev));
+    prop_assume!(ks.is_some());
+    let (ki, kf) = ks.unwrap();
+    Ok((k, ki, kf))
+}
+
+/// `back` is `q`: h, k, l within `tol` × (1 + |hkl|), E within 1e-8 meV.
+fn same_hkle(back: Hkle, q: Hkle, tol: f64) -> Result<(), TestCaseError> {
+    let scale = 1.0 + q.hkl().norm();
+    for (got, want) in [(back.h, q.h), (back.k, q.k), (back.l, q.l)] {
+        prop_assert!((got - want).abs() < tol * scale, "{:?} vs {:?}", back, q);
+    }
+    prop_assert!((back.e_mev - q.e_mev).abs() < 1e-8, "{:?} vs {:?}", back, q);
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 512, max_global_rejects: 100_000, ..ProptestConfig::default() })]
 
@@ -603,12 +598,7 @@ proptest! {
         frac in 0.02..0.98f64,
         dir_deg in -180.0..180.0f64,
     ) {
-        let k = setup(&p, s);
-        prop_assume!(k.is_some());
-        let k = k.unwrap();
-        let ks = reachable_or_skip(k.wave_numbers(p.fixed, p.k_fixed_per_angstrom, e_mev));
-        prop_assume!(ks.is_some());
-        let (ki, kf) = ks.unwrap();
+        let (k, ki, kf) = setup_with_k(&p, s, e_mev)?;
         let q_len = (ki - kf).abs() + frac * (ki + kf - (ki - kf).abs());
         let d = dir_deg.to_radians();
         let q_plane = Vector3::new(q_len * d.cos(), q_len * d.sin(), 0.0);
@@ -621,12 +611,7 @@ proptest! {
         prop_assert_eq!(t.pose.get(Axis::A4).signum(), s.sample);
         prop_assert_eq!(t.pose.get(Axis::A2).signum(), s.mono);
         prop_assert_eq!(t.pose.get(Axis::A6).signum(), s.ana);
-        let back = k.hkle(&t.pose).unwrap();
-        let scale = 1.0 + hkl.norm();
-        prop_assert!((back.h - q.h).abs() < 1e-8 * scale, "{:?} vs {:?}", back, q);
-        prop_assert!((back.k - q.k).abs() < 1e-8 * scale, "{:?} vs {:?}", back, q);
-        prop_assert!((back.l - q.l).abs() < 1e-8 * scale, "{:?} vs {:?}", back, q);
-        prop_assert!((back.e_mev - q.e_mev).abs() < 1e-8, "{:?} vs {:?}", back, q);
+        same_hkle(k.hkle(&t.pose).unwrap(), q, 1e-8)?;
     }
 
     /// hkl = s·plane_a + t·plane_b: always in the plane; unreachable ones give the
@@ -646,12 +631,7 @@ proptest! {
         let q = Hkle::new(hkl.x, hkl.y, hkl.z, e_mev);
         match k.angles(q) {
             Ok(a) => {
-                let back = k.hkle(&a.pose).unwrap();
-                let scale = 1.0 + hkl.norm();
-                prop_assert!((back.h - q.h).abs() < 1e-7 * scale, "{:?} vs {:?}", back, q);
-                prop_assert!((back.k - q.k).abs() < 1e-7 * scale, "{:?} vs {:?}", back, q);
-                prop_assert!((back.l - q.l).abs() < 1e-7 * scale, "{:?} vs {:?}", back, q);
-                prop_assert!((back.e_mev - q.e_mev).abs() < 1e-8);
+                same_hkle(k.hkle(&a.pose).unwrap(), q, 1e-7)?;
             }
             Err(
                 KinematicsError::TriangleNotClosed { .. }
@@ -673,12 +653,7 @@ proptest! {
         two_theta_s in 1.0..179.0f64,
         a3 in -180.0..180.0f64,
     ) {
-        let k = setup(&p, s);
-        prop_assume!(k.is_some());
-        let k = k.unwrap();
-        let ks = reachable_or_skip(k.wave_numbers(p.fixed, p.k_fixed_per_angstrom, e_mev));
-        prop_assume!(ks.is_some());
-        let (ki, kf) = ks.unwrap();
+        let (k, ki, kf) = setup_with_k(&p, s, e_mev)?;
         let tm = reachable_or_skip(bragg_two_theta_deg("monochromator", ki, p.mono_d_angstrom));
         let ta = reachable_or_skip(bragg_two_theta_deg("analyser", kf, p.ana_d_angstrom));
         prop_assume!(tm.is_some() && ta.is_some());

@@ -8,6 +8,7 @@ use super::axis::{Axis, Pose, Table};
 use super::body::{Body, Frame, Part};
 use super::params::{AxisParams, BodyParams, InstrumentParams};
 use super::ModelError;
+use crate::kinematics::{Kinematics, KinematicsError, Senses};
 use crate::math::Planar;
 
 /// One validated axis.
@@ -66,6 +67,9 @@ pub struct Instrument {
     pub pairs: Vec<Pair>,
     /// The current pose from the file (motor degrees).
     pub current: Pose,
+    /// The crystal kinematics, built once with the instrument. An instrument whose kinematics
+    /// parameters are unusable still checks moves in angles; (h, k, l, E) requests get the error.
+    kinematics: Result<Kinematics, KinematicsError>,
 }
 
 fn check_axis(a: Axis, p: &AxisParams) -> Result<AxisSpec, ModelError> {
@@ -160,7 +164,27 @@ fn select(sel: &str, bodies: &[Body]) -> Option<Vec<usize>> {
     Some(idx)
 }
 
+/// The scattering senses of the three arms (a2, a4, a6).
+fn senses_of(axes: &[AxisSpec; 6]) -> Senses {
+    Senses {
+        mono: axes[Axis::A2.index()].sense,
+        sample: axes[Axis::A4.index()].sense,
+        ana: axes[Axis::A6.index()].sense,
+    }
+}
+
 impl Instrument {
+    /// The scattering senses of the monochromator, sample and analyser arms.
+    pub fn senses(&self) -> Senses {
+        senses_of(&self.axes)
+    }
+
+    /// The crystal kinematics of `params.kinematics` and the arms' senses, built with the
+    /// instrument; the error says which kinematics parameter is unusable.
+    pub fn kinematics(&self) -> Result<&Kinematics, &KinematicsError> {
+        self.kinematics.as_ref()
+    }
+
     /// Validates parameters into an instrument. Errors name the key path at fault.
     pub fn from_params(params: InstrumentParams) -> Result<Instrument, ModelError> {
         if params.instrument.name.trim().is_empty() {
@@ -278,6 +302,8 @@ impl Instrument {
             l
         };
 
+        let senses = senses_of(&axes);
+        let kinematics = Kinematics::new(&params.kinematics, senses);
         let mut inst = Instrument {
             params,
             axes,
@@ -285,6 +311,7 @@ impl Instrument {
             bodies,
             pairs: Vec::new(),
             current,
+            kinematics,
         };
         let frames = inst.frame_poses(&inst.current);
         let mut pairs = Vec::new();

@@ -152,6 +152,22 @@ pub struct BodyParams {
     pub capsule: Option<CapsuleParams>,
 }
 
+impl BodyParams {
+    /// A body with this name and nothing else yet: no frame (the floor for an obstacle), no
+    /// padding, no shape. Set one shape before it is validated.
+    pub fn named(name: impl Into<String>) -> BodyParams {
+        BodyParams {
+            name: name.into(),
+            frame: None,
+            padding_m: 0.0,
+            cuboid: None,
+            cylinder: None,
+            sphere: None,
+            capsule: None,
+        }
+    }
+}
+
 fn is_zero(x: &f64) -> bool {
     *x == 0.0
 }
@@ -368,6 +384,16 @@ fn default_margin() -> u32 {
 }
 fn default_min_clearance() -> f64 {
     5.0
+}
+
+impl CspaceParams {
+    /// The grid steps (x, y), degrees: `resolution_y_deg` falls back to `resolution_deg`.
+    pub fn resolution_xy_deg(&self) -> (f64, f64) {
+        (
+            self.resolution_deg,
+            self.resolution_y_deg.unwrap_or(self.resolution_deg),
+        )
+    }
 }
 
 impl Default for CspaceParams {

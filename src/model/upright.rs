@@ -89,6 +89,27 @@ impl Upright {
         }
     }
 
+    /// The order [`distance`] puts a pair in: ball, disk, rectangle.
+    #[inline]
+    fn rank(&self) -> u8 {
+        match self {
+            Upright::Ball { .. } => 0,
+            Upright::Disk { .. } => 1,
+            Upright::Rect { .. } => 2,
+        }
+    }
+
+    /// The footprint of a rectangle; of a disk or ball its centre (a rectangle of size 0).
+    #[inline]
+    fn footprint(&self) -> Rect2 {
+        match *self {
+            Upright::Rect {
+                x, y, c, s, hx, hy, ..
+            } => (x, y, c, s, hx, hy),
+            Upright::Disk { x, y, .. } | Upright::Ball { x, y, .. } => (x, y, 1.0, 0.0, 0.0, 0.0),
+        }
+    }
+
     fn z_range(&self) -> (f64, f64) {
         match *self {
             Upright::Rect { z0, z1, .. } | Upright::Disk { z0, z1, .. } => (z0, z1),
@@ -163,6 +184,9 @@ fn rect_rect(a: Rect2, b: Rect2) -> f64 {
 /// Exact distance of two placed upright shapes (0 on contact).
 pub fn distance(a: &Upright, b: &Upright) -> f64 {
     use Upright::*;
+    // The distance is symmetric: order the pair ball, disk, rectangle, so that each mixed
+    // case is written once.
+    let (a, b) = if a.rank() <= b.rank() { (a, b) } else { (b, a) };
     let dz = gap(a.z_range(), b.z_range());
     let plane = match (*a, *b) {
         (
@@ -176,46 +200,16 @@ pub fn distance(a: &Upright, b: &Upright) -> f64 {
         ) => return ((x - x2).hypot(y - y2).hypot(z - z2) - r - r2).max(0.0),
         (
             Ball { x, y, r, .. },
-            Rect {
-                x: rx,
-                y: ry,
-                c,
-                s,
-                hx,
-                hy,
-                ..
-            },
-        )
-        | (
-            Rect {
-                x: rx,
-                y: ry,
-                c,
-                s,
-                hx,
-                hy,
-                ..
-            },
-            Ball { x, y, r, .. },
-        ) => return (point_rect(x, y, (rx, ry, c, s, hx, hy)).hypot(dz) - r).max(0.0),
-        (
-            Ball { x, y, r, .. },
             Disk {
-                x: dx_,
-                y: dy_,
-                r: rd,
+                x: x2,
+                y: y2,
+                r: r2,
                 ..
             },
-        )
-        | (
-            Disk {
-                x: dx_,
-                y: dy_,
-                r: rd,
-                ..
-            },
-            Ball { x, y, r, .. },
-        ) => return (((x - dx_).hypot(y - dy_) - rd).max(0.0).hypot(dz) - r).max(0.0),
+        ) => return (((x - x2).hypot(y - y2) - r2).max(0.0).hypot(dz) - r).max(0.0),
+        (Ball { x, y, r, .. }, _) => {
+            return (point_rect(x, y, b.footprint()).hypot(dz) - r).max(0.0)
+        }
         (
             Disk { x, y, r, .. },
             Disk {
@@ -225,44 +219,8 @@ pub fn distance(a: &Upright, b: &Upright) -> f64 {
                 ..
             },
         ) => ((x - x2).hypot(y - y2) - r - r2).max(0.0),
-        (
-            Disk { x, y, r, .. },
-            Rect {
-                x: rx,
-                y: ry,
-                c,
-                s,
-                hx,
-                hy,
-                ..
-            },
-        )
-        | (
-            Rect {
-                x: rx,
-                y: ry,
-                c,
-                s,
-                hx,
-                hy,
-                ..
-            },
-            Disk { x, y, r, .. },
-        ) => (point_rect(x, y, (rx, ry, c, s, hx, hy)) - r).max(0.0),
-        (
-            Rect {
-                x, y, c, s, hx, hy, ..
-            },
-            Rect {
-                x: x2,
-                y: y2,
-                c: c2,
-                s: s2,
-                hx: hx2,
-                hy: hy2,
-                ..
-            },
-        ) => rect_rect((x, y, c, s, hx, hy), (x2, y2, c2, s2, hx2, hy2)),
+        (Disk { x, y, r, .. }, _) => (point_rect(x, y, b.footprint()) - r).max(0.0),
+        _ => rect_rect(a.footprint(), b.footprint()),
     };
     plane.hypot(dz)
 }
@@ -277,13 +235,8 @@ mod tests {
 
     fn body(kind: u8, c: [f64; 3], size: [f64; 3], yaw: f64) -> Body {
         let mut p = BodyParams {
-            name: "b".into(),
             frame: Some("floor".into()),
-            padding_m: 0.0,
-            cuboid: None,
-            cylinder: None,
-            sphere: None,
-            capsule: None,
+            ..BodyParams::named("b")
         };
         match kind {
             0 => {

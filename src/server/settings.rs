@@ -311,14 +311,7 @@ mod tests {
         // 0 reaches the engine, which alone decides what it means (half the cores).
         assert_eq!(g.rebuild_threads, 0);
         assert_eq!(g.rebuild_pool_threads(8), 4);
-        let c = &params.cspace;
-        assert_eq!(
-            g.resolution_deg,
-            (
-                c.resolution_deg,
-                c.resolution_y_deg.unwrap_or(c.resolution_deg)
-            )
-        );
+        assert_eq!(g.resolution_deg, params.cspace.resolution_xy_deg());
         let s = ServeSettings {
             rebuild_threads: 5,
             resolution_deg: Some((1.0, 2.0)),

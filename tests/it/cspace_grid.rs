@@ -126,17 +126,13 @@ fn random_body(rng: &mut Rng, name: String, frame: Option<&str>, reach: f64) -> 
         rng.range(0.0, 1.0),
     ];
     let mut b = BodyParams {
-        name,
         frame: frame.map(str::to_string),
         padding_m: if rng.unit() < 0.5 {
             0.0
         } else {
             rng.range(0.0, 0.05)
         },
-        cuboid: None,
-        cylinder: None,
-        sphere: None,
-        capsule: None,
+        ..BodyParams::named(name)
     };
     match rng.next() % 4 {
         0 => {

@@ -37,15 +37,7 @@ fn open(dir: &std::path::Path, debounce_ms: u64) -> Guard {
 }
 
 fn body(name: &str) -> BodyParams {
-    BodyParams {
-        name: name.into(),
-        frame: None,
-        padding_m: 0.0,
-        cuboid: None,
-        cylinder: None,
-        sphere: None,
-        capsule: None,
-    }
+    BodyParams::named(name)
 }
 
 fn cuboid(name: &str, center_m: [f64; 3], size_m: [f64; 3]) -> BodyParams {

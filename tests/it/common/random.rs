@@ -52,13 +52,8 @@ pub fn body(
         0.5 + c[2] * 0.5,
     ];
     let mut b = BodyParams {
-        name,
         frame,
-        padding_m: 0.0,
-        cuboid: None,
-        cylinder: None,
-        sphere: None,
-        capsule: None,
+        ..BodyParams::named(name)
     };
     match kind {
         0 => {
