@@ -24,7 +24,7 @@ import pytest
 
 import conftest
 import nicos_harness as h
-from nicos.commands.device import move
+from nicos.commands.device import maw, move
 from nicos.core import status
 from test_nicos_cache import cache  # noqa: F401  (the nicos-cache process fixture)
 
@@ -136,6 +136,29 @@ def test_nominal_move_is_watched_to_its_end_and_never_stopped(demo):
     rtt = sorted(w.round_trips_s)
     print(f"nominal: {len(answers)} samples, sample -> answer p50 {1e3 * rtt[len(rtt) // 2]:.2f} ms, "
           f"max {1e3 * rtt[-1]:.2f} ms")
+
+
+def test_tas_move_is_watched_with_all_its_axes_and_not_stopped(pillar_daemon, tmp_path):
+    """maw(tas, ...) changing E drives mth, mtt, sth and stt together, each at the instrument file's
+    speed; the watcher gets the six-axis command, sees the four move, and lets the move end."""
+    h.load(h.shipped_setups(str(tmp_path), pillar_daemon.target, rpctimeout=5.0))
+    try:
+        maw(h.dev("tas"), [1, 0.05, 0, 0])  # instant (speed 0), to a Q where E = 0.5 meV is safe
+        for name, speed in (("mth", 2.0), ("mtt", SPEED), ("sth", 3.0), ("stt", SPEED)):
+            h.dev(name).speed = speed
+            h.dev(name)._base_loop_delay = 0.02
+        before = h.positions()
+        maw(h.dev("tas"), [1, 0, 0, 0.5])
+        w = h.dev("tasguard").watcher
+        assert w.join(BOUND_S) and w.stopped is None, w.stopped
+        moved = {n for n, v in h.positions().items() if abs(v - before[n]) > 1}
+        assert moved == {"mth", "mtt", "sth", "stt"}
+        assert h.dev("tas").read(0) == pytest.approx([1, 0, 0, 0.5], abs=1e-3)
+        seen = set().union(*(a.moving_axes for a in w.answers))
+        assert seen == {"a1", "a2", "a3", "a4"} and len(w.answers) >= 10
+        assert all(a.advice == "CONTINUE" for a in w.answers)
+    finally:
+        h.unload()
 
 
 def assert_stopped_before_the_pillar(guard, lines, client, causes):
