@@ -10,8 +10,8 @@ where it holds a value younger than one sample interval, else from the device) a
 status is BUSY. It ends, at the first sample where none of them is BUSY, once the move began (or
 the axes are at their targets, or they have not started within ``START_GRACE_S`` of the check: a
 command that NICOS refused later starts nothing); that sample is not sent (the motion is over, and
-an instant move's jump to its target would read as a very fast motion). A newer approved command replaces it (that command includes
-the axes still moving); the replaced watcher stops nothing.
+an instant move's jump to its target would read as a very fast motion). A newer approved command
+replaces it (that command includes the axes still moving); the replaced watcher stops nothing.
 
 Stopping: on a STOP answer, on a broken stream, on no answer within ``watchtimeout``, and on any
 error of the watcher itself, it calls ``stop()`` on every axis of the command and every axis that
