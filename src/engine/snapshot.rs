@@ -39,14 +39,14 @@ impl std::fmt::Debug for MapSnapshot {
 #[derive(Clone)]
 pub struct Snapshot {
     /// Base instrument + the current obstacles.
-    pub instrument: Arc<Instrument>,
-    pub checker: StateChecker,
+    pub(crate) instrument: Arc<Instrument>,
+    pub(crate) checker: StateChecker,
     /// Increments with every accepted update (0 = as loaded from the file with no store).
-    pub obstacles_version: u64,
+    pub(crate) obstacles_version: u64,
     /// [`etag_of`] the obstacle list.
-    pub etag: String,
+    pub(crate) etag: String,
     /// Newest finished road map; `None` until the first build finished.
-    pub map: Option<Arc<MapSnapshot>>,
+    pub(crate) map: Option<Arc<MapSnapshot>>,
 }
 
 impl std::fmt::Debug for Snapshot {
@@ -71,6 +71,31 @@ impl Snapshot {
             etag,
             map: None,
         }
+    }
+
+    /// The base instrument with the current obstacles.
+    pub fn instrument(&self) -> &Arc<Instrument> {
+        &self.instrument
+    }
+
+    /// The exact state checker of [`Self::instrument`].
+    pub fn checker(&self) -> &StateChecker {
+        &self.checker
+    }
+
+    /// Increments with every accepted update (0 = as loaded from the file with no store).
+    pub fn obstacles_version(&self) -> u64 {
+        self.obstacles_version
+    }
+
+    /// [`etag_of`] the obstacle list.
+    pub fn etag(&self) -> &str {
+        &self.etag
+    }
+
+    /// The newest finished road map; `None` until the first build finished.
+    pub fn map(&self) -> Option<&Arc<MapSnapshot>> {
+        self.map.as_ref()
     }
 
     /// The current obstacle list, in order.

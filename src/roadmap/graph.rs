@@ -26,7 +26,7 @@ pub struct Plane {
 
 impl Plane {
     #[inline]
-    pub fn to_deg(&self, p: [f64; 2]) -> [f64; 2] {
+    pub fn to_deg(self, p: [f64; 2]) -> [f64; 2] {
         [
             self.x0_deg + p[0] * self.dx_deg,
             self.y0_deg + p[1] * self.dy_deg,
@@ -34,7 +34,7 @@ impl Plane {
     }
 
     #[inline]
-    pub fn to_index(&self, x_deg: f64, y_deg: f64) -> [f64; 2] {
+    pub fn to_index(self, x_deg: f64, y_deg: f64) -> [f64; 2] {
         [
             (x_deg - self.x0_deg) / self.dx_deg,
             (y_deg - self.y0_deg) / self.dy_deg,

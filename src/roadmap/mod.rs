@@ -22,13 +22,15 @@
 //!
 //! A [`Roadmap`] is plain immutable data (`Send + Sync`); queries are in [`query`].
 
-pub mod contour;
-pub mod free;
-pub mod graph;
-pub mod prune;
-pub mod query;
-pub mod segments;
-pub mod voronoi;
+// The pipeline's stages are internal: the crate's surface is `build`, `Roadmap` and its
+// queries, and the types re-exported below.
+pub(crate) mod contour;
+pub(crate) mod free;
+pub(crate) mod graph;
+pub(crate) mod prune;
+pub(crate) mod query;
+pub(crate) mod segments;
+pub(crate) mod voronoi;
 
 use std::time::Instant;
 

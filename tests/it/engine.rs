@@ -73,15 +73,15 @@ fn req(ops: Vec<ObstacleOp>) -> UpdateRequest {
 /// The file's current pose: free in the default instrument.
 fn free_pose(g: &Guard) -> Pose {
     let snap = g.snapshot();
-    let q = snap.instrument.current;
-    assert!(!snap.checker.check_pose(&q).collides);
+    let q = snap.instrument().current;
+    assert!(!snap.checker().check_pose(&q).collides);
     q
 }
 
 /// A 1 m box standing where the detector is at pose `q`.
 fn box_on_detector(g: &Guard, name: &str, q: &Pose) -> BodyParams {
     let snap = g.snapshot();
-    let inst = &snap.instrument;
+    let inst = snap.instrument();
     let det = inst.body_index("detector").expect("detector");
     let p = inst.body_pose(det, &inst.frame_poses(q)).translation;
     cuboid(name, [p.x, p.y, 1.0], [1.0, 1.0, 2.0])
@@ -115,13 +115,13 @@ fn first_start_uses_the_files_obstacles_at_version_0_and_writes_the_store() {
     let dir = tempfile::tempdir().unwrap();
     let g = open(dir.path(), 10);
     let snap = g.snapshot();
-    assert_eq!(snap.obstacles_version, 0);
+    assert_eq!(snap.obstacles_version(), 0);
     assert_eq!(snap.obstacles(), base().obstacles.as_slice());
-    assert_eq!(snap.etag, etag_of(&base().obstacles));
+    assert_eq!(snap.etag(), etag_of(&base().obstacles));
     assert!(dir.path().join(STORE_FILE).exists());
     let ready = g.wait_for_map(0, LONG).expect("first map");
     assert!(g.is_ready());
-    let m = ready.map.as_ref().unwrap();
+    let m = ready.map().unwrap();
     assert_eq!((m.version, m.obstacles_version), (1, 0));
     let st = g.status();
     assert_eq!(st.rebuild, RebuildState::Idle);
@@ -143,17 +143,17 @@ fn update_is_visible_to_exact_checks_at_once_and_the_map_follows() {
     assert_eq!(out.obstacles_version, 1);
 
     let snap = g.snapshot();
-    assert_eq!(snap.obstacles_version, 1);
-    assert_eq!(snap.etag, out.etag_after);
+    assert_eq!(snap.obstacles_version(), 1);
+    assert_eq!(snap.etag(), out.etag_after);
     assert!(snap.obstacles().iter().any(|b| b.name == "crate"));
-    let report = snap.checker.check_pose(&q);
+    let report = snap.checker().check_pose(&q);
     assert!(report.collides);
     assert!(report.contacts.iter().flatten().any(|n| n == "crate"));
-    assert_eq!(snap.map.as_ref().unwrap().obstacles_version, 0);
+    assert_eq!(snap.map().unwrap().obstacles_version, 0);
     assert!(!snap.map_is_current());
 
     let fresh = g.wait_for_map(1, LONG).expect("map for version 1");
-    let m = fresh.map.as_ref().unwrap();
+    let m = fresh.map().unwrap();
     assert_eq!(m.obstacles_version, 1);
     assert_eq!(m.etag, out.etag_after);
     assert!(fresh.map_is_current());
@@ -171,18 +171,18 @@ fn stale_etag_is_refused_and_nothing_changes() {
     match g.update_obstacles(r) {
         Err(EngineError::EtagMismatch { expected, actual }) => {
             assert_eq!(expected, "0000000000000000");
-            assert_eq!(actual, before.etag);
+            assert_eq!(actual, before.etag());
         }
         other => panic!("expected EtagMismatch, got {other:?}"),
     }
     let after = g.snapshot();
-    assert_eq!(after.obstacles_version, before.obstacles_version);
-    assert_eq!(after.etag, before.etag);
+    assert_eq!(after.obstacles_version(), before.obstacles_version());
+    assert_eq!(after.etag(), before.etag());
     assert_eq!(std::fs::read(dir.path().join(STORE_FILE)).unwrap(), stored);
 
     // The right etag passes.
     let mut r = req(vec![ObstacleOp::Add(pebble("p"))]);
-    r.expected_etag = Some(before.etag.clone());
+    r.expected_etag = Some(before.etag().to_string());
     assert!(g.update_obstacles(r).unwrap().applied);
 }
 
@@ -202,27 +202,27 @@ fn validate_only_reports_newly_blocked_poses_and_changes_nothing() {
     let out = g.update_obstacles(r).unwrap();
     assert!(!out.applied);
     assert_eq!(out.obstacles_version, 0);
-    assert_eq!(out.etag_before, before.etag);
-    assert_ne!(out.etag_after, before.etag);
+    assert_eq!(out.etag_before, before.etag());
+    assert_ne!(out.etag_after, before.etag());
 
     // Expected from independent checkers.
     let mut list = before.obstacles().to_vec();
     list.push(crate_);
     let after = tasguard::collision::StateChecker::new(Arc::new(
-        before.instrument.with_obstacles(list).unwrap(),
+        before.instrument().with_obstacles(list).unwrap(),
     ));
     let expected: Vec<usize> = [q, far]
         .iter()
         .enumerate()
-        .filter(|(_, p)| !before.checker.check_pose(p).collides && after.check_pose(p).collides)
+        .filter(|(_, p)| !before.checker().check_pose(p).collides && after.check_pose(p).collides)
         .map(|(k, _)| k)
         .collect();
     assert!(expected.contains(&0));
     assert_eq!(out.newly_blocked, expected);
 
     let now = g.snapshot();
-    assert_eq!((now.obstacles_version, &now.etag), (0, &before.etag));
-    assert!(!now.checker.check_pose(&q).collides);
+    assert_eq!((now.obstacles_version(), now.etag()), (0, before.etag()));
+    assert!(!now.checker().check_pose(&q).collides);
     assert_eq!(std::fs::read(dir.path().join(STORE_FILE)).unwrap(), stored);
     assert!(!dir.path().join(AUDIT_FILE).exists());
 }
@@ -293,7 +293,7 @@ fn bad_obstacles_are_refused_naming_the_op() {
     assert_eq!(f, "ops[0].move.delta_m");
 
     // Nothing changed.
-    assert_eq!(g.snapshot().obstacles_version, 0);
+    assert_eq!(g.snapshot().obstacles_version(), 0);
     assert_eq!(g.snapshot().obstacles(), base().obstacles.as_slice());
 }
 
@@ -336,20 +336,20 @@ fn accepted_updates_survive_a_restart_and_request_ids_replay() {
         }]))
         .unwrap();
         let snap = g.snapshot();
-        assert_eq!(snap.obstacles_version, 4);
+        assert_eq!(snap.obstacles_version(), 4);
         let p1 = snap.obstacles().iter().find(|b| b.name == "p1").unwrap();
         assert_eq!(p1.sphere.as_ref().unwrap().center_m, [-8.5, 8.75, 0.2]);
         (
-            snap.etag.clone(),
-            snap.obstacles_version,
+            snap.etag().to_string(),
+            snap.obstacles_version(),
             snap.obstacles().to_vec(),
             first,
         )
     };
     let g = open(dir.path(), 10);
     let snap = g.snapshot();
-    assert_eq!(snap.etag, etag);
-    assert_eq!(snap.obstacles_version, version);
+    assert_eq!(snap.etag(), etag);
+    assert_eq!(snap.obstacles_version(), version);
     assert_eq!(snap.obstacles(), obstacles.as_slice());
 
     let mut again = req(vec![ObstacleOp::Add(pebble("p1"))]);
@@ -363,7 +363,7 @@ fn accepted_updates_survive_a_restart_and_request_ids_replay() {
         },
         first
     );
-    assert_eq!(g.snapshot().obstacles_version, version);
+    assert_eq!(g.snapshot().obstacles_version(), version);
 
     let mut other = req(vec![ObstacleOp::Add(pebble("p9"))]);
     other.request_id = Some("req-1".into());
@@ -418,7 +418,7 @@ fn a_corrupt_store_refuses_to_open() {
     assert!(m.contains("etag"), "{m}");
 
     std::fs::write(&path, &good).unwrap();
-    assert_eq!(open(dir.path(), 10).snapshot().obstacles_version, 1);
+    assert_eq!(open(dir.path(), 10).snapshot().obstacles_version(), 1);
 }
 
 #[test]
@@ -441,7 +441,7 @@ fn a_burst_of_updates_is_coalesced_into_few_rebuilds() {
     }
     assert_eq!(last, 21);
     let snap = g.wait_for_map(last, LONG).expect("final map");
-    assert_eq!(snap.map.as_ref().unwrap().obstacles_version, last);
+    assert_eq!(snap.map().unwrap().obstacles_version, last);
     assert!(snap.map_is_current());
     let mut finished = 0;
     loop {
@@ -499,7 +499,7 @@ fn a_failed_rebuild_keeps_the_old_map_and_reports_failed() {
     );
     assert!(g.is_ready());
     // Exact checks still see the new obstacle.
-    assert!(g.snapshot().checker.check_pose(&q).collides);
+    assert!(g.snapshot().checker().check_pose(&q).collides);
 
     g.inject_rebuild_failure(InjectedFailure::Panic);
     g.update_obstacles(req(vec![ObstacleOp::Add(pebble("p"))]))
@@ -515,11 +515,11 @@ fn a_failed_rebuild_keeps_the_old_map_and_reports_failed() {
         }
         _ => unreachable!(),
     }
-    assert_eq!(g.snapshot().map.as_ref().unwrap().version, 1);
+    assert_eq!(g.snapshot().map().unwrap().version, 1);
 
     g.request_rebuild();
     let snap = g.wait_for_map(2, LONG).expect("map after retry");
-    assert_eq!(snap.map.as_ref().unwrap().version, 2);
+    assert_eq!(snap.map().unwrap().version, 2);
     let st = g.status();
     assert_eq!(st.rebuild, RebuildState::Idle);
     assert!(st.last_error.unwrap().contains("panicked"));
@@ -541,15 +541,15 @@ fn readers_check_motions_while_obstacles_change() {
                 loop {
                     let finished = done.load(Ordering::SeqCst);
                     let snap = g.snapshot();
-                    assert_eq!(etag_of(snap.obstacles()), snap.etag);
-                    assert!(snap.obstacles_version >= last_version);
-                    last_version = snap.obstacles_version;
-                    if let Some(m) = &snap.map {
-                        assert!(m.obstacles_version <= snap.obstacles_version);
+                    assert_eq!(etag_of(snap.obstacles()), snap.etag());
+                    assert!(snap.obstacles_version() >= last_version);
+                    last_version = snap.obstacles_version();
+                    if let Some(m) = snap.map() {
+                        assert!(m.obstacles_version <= snap.obstacles_version());
                         assert!(m.version >= last_map);
                         last_map = m.version;
                     }
-                    check_motion(&snap.checker, &cmd).expect("checkable");
+                    check_motion(snap.checker(), &cmd).expect("checkable");
                     rounds += 1;
                     if finished {
                         return rounds;
@@ -566,7 +566,7 @@ fn readers_check_motions_while_obstacles_change() {
             name: "p".into(),
             delta_m: [0.01 * (k % 3) as f64, 0.0, 0.0],
         }]);
-        r.expected_etag = Some(snap.etag.clone());
+        r.expected_etag = Some(snap.etag().to_string());
         g.update_obstacles(r).unwrap();
     }
     done.store(true, Ordering::SeqCst);
@@ -574,7 +574,7 @@ fn readers_check_motions_while_obstacles_change() {
         assert!(r.join().expect("reader ok") >= 1);
     }
     let snap = g.wait_for_map(31, LONG).expect("final map");
-    assert_eq!(snap.obstacles_version, 31);
+    assert_eq!(snap.obstacles_version(), 31);
 }
 
 #[test]
@@ -584,7 +584,7 @@ fn shutdown_stops_the_worker_and_refuses_updates() {
     g.shutdown();
     g.shutdown();
     assert!(!g.is_ready());
-    assert!(g.wait_for_map(0, Duration::from_secs(5)).is_none() || g.snapshot().map.is_some());
+    assert!(g.wait_for_map(0, Duration::from_secs(5)).is_none() || g.snapshot().map().is_some());
     assert!(matches!(
         g.update_obstacles(req(vec![ObstacleOp::Add(pebble("p"))])),
         Err(EngineError::Unavailable(_))

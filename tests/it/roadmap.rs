@@ -574,8 +574,10 @@ proptest! {
         ..ProptestConfig::default()
     })]
 
-    /// The Voronoi sites never stray more than one cell from the traced boundary, and they
-    /// pass the checker.
+    /// The Voronoi sites of a built map never stray more than one cell from the boundary
+    /// between free and forbidden cells. The boundary here is the oracle's own: every cell
+    /// edge between a free cell and a forbidden one or the outside of the grid (the road map
+    /// traces it with its contour stage; this test does not use it).
     #[test]
     fn simplified_sites_stay_within_one_cell(
         nx in 4usize..30,
@@ -584,24 +586,27 @@ proptest! {
         noise in 0u32..30,
         cell in prop_oneof![Just((1.0, 1.0)), Just((1.0, 0.5)), Just((0.3, 0.7))],
     ) {
-        use tasguard::roadmap::{contour, free::FreeMask, segments, Scale};
         let g = blob_grid(nx, ny, cell, seed, noise, false);
-        let cs = contour::trace(&FreeMask::from_grid(&g));
-        let scale = Scale::for_cells(cell.0, cell.1);
-        let tol = roadmap::RoadmapOptions::default().simplify_tol_cells;
-        let segs = segments::simplify(&cs, scale, tol).unwrap();
-        prop_assert_eq!(check_segments(&segs), Ok(()));
-        let corner = |c: [i32; 2]| [c[0] as f64 - 0.5, c[1] as f64 - 0.5];
-        let boundary: Vec<([f64; 2], [f64; 2])> = cs
-            .iter()
-            .flat_map(|c| {
-                let n = c.pts.len();
-                (0..n).map(move |k| (corner(c.pts[k]), corner(c.pts[(k + 1) % n])))
-            })
-            .collect();
-        for sg in &segs {
-            let a = scale.to_index([sg[0] as f64, sg[1] as f64]);
-            let b = scale.to_index([sg[2] as f64, sg[3] as f64]);
+        let rm = roadmap::build(&g, (1.0, 1.0)).expect("build");
+        let free = |i: i64, j: i64| {
+            i >= 0 && j >= 0 && (i as usize) < nx && (j as usize) < ny
+                && g.cells[j as usize * nx + i as usize] == Cell::Free
+        };
+        let mut boundary: Vec<([f64; 2], [f64; 2])> = Vec::new();
+        for j in -1..=ny as i64 {
+            for i in -1..=nx as i64 {
+                let (x, y) = (i as f64, j as f64);
+                if free(i, j) != free(i + 1, j) {
+                    boundary.push(([x + 0.5, y - 0.5], [x + 0.5, y + 0.5]));
+                }
+                if free(i, j) != free(i, j + 1) {
+                    boundary.push(([x - 0.5, y + 0.5], [x + 0.5, y + 0.5]));
+                }
+            }
+        }
+        let index = |x: f64, y: f64| [x / cell.0, y / cell.1];
+        for sg in rm.segments_deg() {
+            let (a, b) = (index(sg[0], sg[1]), index(sg[2], sg[3]));
             for k in 0..=20 {
                 let t = k as f64 / 20.0;
                 let p = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
