@@ -340,18 +340,36 @@ pub fn plan(checker: &StateChecker, map: &PlannerMap, req: &PlanRequest) -> Plan
     let Some(nodes) = rm.shortest_path_paced(entry, exit, cost, cor.pace()) else {
         return PlanOutcome::NoPath("start and goal are not joined by the road map".into());
     };
-    let mut pts = vec![s];
-    pts.extend(nodes.iter().map(|n| {
+    // Points with the road-map node they are (start and goal are none).
+    let mut tagged = vec![(s, None)];
+    tagged.extend(nodes.iter().map(|n| {
         let w = rm.node(*n).expect("node");
-        [w.x_deg, w.y_deg]
+        ([w.x_deg, w.y_deg], Some(*n))
     }));
-    pts.push(g);
-    pts.dedup();
+    tagged.push((g, None));
+    tagged.dedup_by(|b, a| a.0 == b.0);
+    let pts: Vec<[f64; 2]> = tagged.iter().map(|t| t.0).collect();
 
-    // 5. Shortcuts and inserted waypoints, on the driven trace (see `route`).
-    let chord: Vec<f64> = pts
+    // 5. Shortcuts and inserted waypoints, on the driven trace (see `route`). Chord clearances
+    //    of road-map edges are the ones the map stored; the ends are measured.
+    let chord: Vec<f64> = tagged
         .windows(2)
-        .map(|w| rm.min_clearance_along(w[0], w[1]))
+        .map(|w| match (w[0].1, w[1].1) {
+            (Some(a), Some(b)) => rm
+                .graph()
+                .edges_connecting(a, b)
+                .map(|e| e.weight().min_clearance_deg)
+                .fold(f64::NEG_INFINITY, f64::max),
+            _ => f64::NEG_INFINITY,
+        })
+        .zip(pts.windows(2))
+        .map(|(c, w)| {
+            if c.is_finite() {
+                c
+            } else {
+                rm.min_clearance_along(w[0], w[1])
+            }
+        })
         .collect();
     let need = route::Need {
         required_deg: required,

@@ -71,9 +71,7 @@ pub fn shorten(cor: &Corridor<'_>, pts: &[[f64; 2]], chord: &[f64], need: Need) 
             mins.push(m);
         }
         let need_to = |j: usize| need.of(mins[j - i - 1]);
-        let a = (i + 1..n)
-            .rev()
-            .find(|&j| cor.keeps(pts[i], pts[j], need_to(j)));
+        let a = farthest(i, n, |j| cor.keeps(pts[i], pts[j], need_to(j)));
         let floor = a.unwrap_or(i);
         let cost = |w: &[[f64; 2]], j: usize| {
             let mut t = rest[j] + STOP_PENALTY_S * w.len() as f64;
@@ -84,10 +82,14 @@ pub fn shorten(cor: &Corridor<'_>, pts: &[[f64; 2]], chord: &[f64], need: Need) 
             }
             t
         };
-        let b = (floor + 1..n)
-            .rev()
-            .filter(|&j| cor.chord_keeps(pts[i], pts[j], need_to(j)))
-            .take(CHORD_CANDIDATES)
+        let chord_ok = |j: usize| cor.chord_keeps(pts[i], pts[j], need_to(j));
+        let b = farthest(floor, n, chord_ok)
+            .into_iter()
+            .flat_map(|jc| {
+                // The farthest chord and a few nearer ones (wider, fewer insertions).
+                (0..CHORD_CANDIDATES).map(move |k| jc - (jc - floor - 1) * k / CHORD_CANDIDATES)
+            })
+            .filter(|&j| j > floor && (j == floor + 1 || chord_ok(j)))
             .filter_map(|j| cor.follow(pts[i], pts[j], need_to(j)).map(|w| (j, w)))
             .map(|(j, w)| (cost(&w, j), j, w))
             .min_by(|x, y| x.0.total_cmp(&y.0));
@@ -111,4 +113,38 @@ pub fn shorten(cor: &Corridor<'_>, pts: &[[f64; 2]], chord: &[f64], need: Need) 
         }
     }
     out
+}
+
+/// The farthest j in (i, n) with `ok(j)`: the goal end first, else galloping from i + 1
+/// (1, 2, 4, ... points ahead) and bisection between the last success and the first failure.
+/// O(log n) tests; it assumes that what is reachable from i is roughly a prefix, and may miss
+/// an isolated far success behind a failure (the path is then merely less short).
+fn farthest(i: usize, n: usize, ok: impl Fn(usize) -> bool) -> Option<usize> {
+    if i + 1 >= n {
+        return None;
+    }
+    if ok(n - 1) {
+        return Some(n - 1);
+    }
+    let (mut good, mut bad) = (None, n - 1);
+    let mut step = 1;
+    while i + step < n - 1 {
+        if ok(i + step) {
+            good = Some(i + step);
+            step *= 2;
+        } else {
+            bad = i + step;
+            break;
+        }
+    }
+    let mut lo = good?;
+    while bad - lo > 1 {
+        let m = lo + (bad - lo) / 2;
+        if ok(m) {
+            lo = m;
+        } else {
+            bad = m;
+        }
+    }
+    Some(lo)
 }
