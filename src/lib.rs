@@ -27,7 +27,8 @@
 //! - [`api`]: the only place that sees protobuf and `tonic::Status`: conversions, handlers,
 //!   the error → status mapping, auth.
 //! - [`server`]: sockets, TLS, health, reflection, systemd, graceful shutdown; its
-//!   [`server::metrics`] module is the Prometheus endpoint.
+//!   [`server::metrics`] module is the Prometheus endpoint, [`server::console`] the operator
+//!   console page (built in `web/`), served on the gRPC port beside gRPC-web.
 //! - [`cli`]: the `tasguard` command line (one file per subcommand).
 //! - [`telemetry`]: logging, text or JSON.
 

@@ -208,7 +208,7 @@ fn vec3(v: Option<&pb::Vec3>) -> [f64; 3] {
     v.map_or([0.0; 3], |v| [v.x_m, v.y_m, v.z_m])
 }
 
-fn pb_vec3(v: [f64; 3]) -> Option<pb::Vec3> {
+pub fn pb_vec3(v: [f64; 3]) -> Option<pb::Vec3> {
     Some(pb::Vec3 {
         x_m: v[0],
         y_m: v[1],

@@ -12,6 +12,7 @@ pub const FILE_DESCRIPTOR_SET: &[u8] = tonic::include_file_descriptor_set!("tasg
 pub mod auth;
 pub mod convert;
 pub mod monitor;
+pub mod scene;
 pub mod service;
 pub mod status;
 

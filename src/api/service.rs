@@ -527,4 +527,48 @@ impl GuardService for Service {
         .await?;
         Ok(Response::new(resp))
     }
+
+    async fn get_scene(
+        &self,
+        req: Request<pb::GetSceneRequest>,
+    ) -> Result<Response<pb::GetSceneResponse>, Status> {
+        let s = self.guard.snapshot();
+        let q = s
+            .instrument
+            .complete_pose(&partial(req.get_ref().pose.as_ref(), "pose")?);
+        Ok(Response::new(
+            blocking(move || Ok(super::scene::scene(&s, &q))).await?,
+        ))
+    }
+
+    async fn get_map(
+        &self,
+        _req: Request<pb::GetMapRequest>,
+    ) -> Result<Response<pb::GetMapResponse>, Status> {
+        let guard = self.guard.clone();
+        let (p, v) = blocking(move || guard.map_picture(MAP_WAIT).map_err(engine)).await?;
+        Ok(Response::new(super::scene::map(&p, &v)))
+    }
+
+    async fn get_audit_log(
+        &self,
+        req: Request<pb::GetAuditLogRequest>,
+    ) -> Result<Response<pb::GetAuditLogResponse>, Status> {
+        let limit = match req.get_ref().limit {
+            0 => 100,
+            n @ 1..=1000 => n as usize,
+            n => {
+                return Err(super::status::out_of_range(
+                    "limit",
+                    format!("must be 0..1000 entries, got {n}"),
+                ))
+            }
+        };
+        let guard = self.guard.clone();
+        let (entries, total) = blocking(move || guard.audit(limit).map_err(engine)).await?;
+        Ok(Response::new(pb::GetAuditLogResponse {
+            entries: entries.into_iter().map(super::scene::audit).collect(),
+            total: total as u32,
+        }))
+    }
 }

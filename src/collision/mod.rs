@@ -6,6 +6,7 @@ pub mod motion_check;
 pub mod state_check;
 pub mod trace;
 pub mod trajectory;
+pub mod witness;
 
 pub use motion::Motion;
 pub use motion_check::{

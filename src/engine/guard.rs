@@ -225,6 +225,14 @@ impl Guard {
         Ok(outcome)
     }
 
+    /// The newest `limit` audit entries (oldest first) and the trail's length.
+    pub fn audit(&self, limit: usize) -> Result<(Vec<AuditEntry>, usize), EngineError> {
+        let store = self.writer.lock().map_err(|_| {
+            EngineError::Unavailable("the obstacle writer failed earlier; restart the guard".into())
+        })?;
+        store.read_audit(limit)
+    }
+
     /// Versions, map age and the rebuild worker's state.
     pub fn status(&self) -> GuardStatus {
         let snap = self.snapshot();

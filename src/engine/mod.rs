@@ -14,6 +14,7 @@
 
 mod guard;
 mod ops;
+mod picture;
 mod query;
 mod rebuild;
 mod snapshot;
@@ -24,10 +25,12 @@ use std::time::Duration;
 
 pub use guard::Guard;
 pub use ops::{ObstacleOp, UpdateOutcome, UpdateRequest};
+pub use picture::MapPicture;
 pub use query::{MappedSnapshot, TargetEvaluation, Versions};
 #[doc(hidden)]
 pub use rebuild::InjectedFailure;
 pub use snapshot::{etag_of, MapSnapshot, Snapshot};
+pub use store::AuditEntry;
 
 /// How a guard runs.
 #[derive(Clone, Debug, PartialEq)]

@@ -239,6 +239,39 @@ impl Store {
             .and_then(|_| f.sync_data())
             .map_err(|e| io_err("cannot append to", &path, e))
     }
+
+    /// The newest `limit` entries of the audit trail (oldest first) and the trail's length.
+    /// A missing trail is empty; a line that does not parse is skipped with a warning (a
+    /// crash can cut the last line short).
+    pub fn read_audit(&self, limit: usize) -> Result<(Vec<AuditEntry>, usize), EngineError> {
+        use std::io::BufRead;
+        let path = self.audit_path();
+        let f = match File::open(&path) {
+            Ok(f) => f,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((Vec::new(), 0)),
+            Err(e) => return Err(io_err("cannot open", &path, e)),
+        };
+        let mut newest = VecDeque::with_capacity(limit.min(1024));
+        let mut total = 0;
+        for (n, line) in std::io::BufReader::new(f).lines().enumerate() {
+            let line = line.map_err(|e| io_err("cannot read", &path, e))?;
+            match serde_json::from_str::<AuditEntry>(&line) {
+                Ok(e) => {
+                    total += 1;
+                    if newest.len() == limit {
+                        newest.pop_front();
+                    }
+                    if limit > 0 {
+                        newest.push_back(e);
+                    }
+                }
+                Err(e) => {
+                    tracing::warn!(file = %path.display(), line = n + 1, error = %e, "skipping an audit line")
+                }
+            }
+        }
+        Ok((newest.into(), total))
+    }
 }
 
 /// Seconds since the Unix epoch.

@@ -67,7 +67,7 @@ const KNOWN_SERVICES: [&str; 4] = [
     "/grpc.reflection.v1.ServerReflection/",
     "/grpc.reflection.v1alpha.ServerReflection/",
 ];
-const KNOWN_METHODS: [&str; 15] = [
+const KNOWN_METHODS: [&str; 18] = [
     "ValidateMove",
     "ValidateMoves",
     "PlanPath",
@@ -79,6 +79,9 @@ const KNOWN_METHODS: [&str; 15] = [
     "WatchEvents",
     "RenderConfigSpace",
     "MonitorMotion",
+    "GetScene",
+    "GetMap",
+    "GetAuditLog",
     "Check",
     "Watch",
     "List",

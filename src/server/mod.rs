@@ -2,6 +2,7 @@
 //! the layered [`settings`] and a shutdown future; in-flight calls finish before it returns.
 //! [`serve`] / [`serve_with`] serve a guard the caller opened.
 
+pub mod console;
 pub mod metrics;
 pub mod settings;
 
@@ -53,6 +54,9 @@ pub async fn run(
         data_dir = %settings.data_dir.display(), token = auth.has_token(),
         rebuild_threads = guard.rebuild_threads(), "tasguard listening");
     eprintln!("tasguard listening on {local}");
+    let page = console::url(local, tls.is_some());
+    tracing::info!(url = %page, "operator console");
+    eprintln!("tasguard console: open {page} in a browser");
     let metrics_listener = match settings.metrics_listen {
         Some(a) => {
             let l = TcpListener::bind(a).await.map_err(|e| {
@@ -237,13 +241,21 @@ pub async fn serve_with(
             .tls_config(tonic::transport::ServerTlsConfig::new().identity(id))
             .map_err(|e| format!("TLS: {e}"))?;
     }
-    let result = builder
-        .concurrency_limit_per_connection(CONCURRENCY_PER_CONNECTION)
-        .layer(layers)
-        .add_service(health)
+    // gRPC-web (the console) for the guard and health services; the page on the same port
+    // needs HTTP/1.1 accepted beside HTTP/2.
+    let web = tonic_web::GrpcWebLayer::new();
+    let mut routes = tonic::service::Routes::builder();
+    routes
+        .add_service(tower::Layer::layer(&web, health))
         .add_service(reflection_v1)
         .add_service(reflection_v1alpha)
-        .add_service(svc)
+        .add_service(tower::Layer::layer(&web, svc));
+    let routes = console::with_console(routes.routes());
+    let result = builder
+        .accept_http1(true)
+        .concurrency_limit_per_connection(CONCURRENCY_PER_CONNECTION)
+        .layer(layers)
+        .add_routes(routes)
         .serve_with_incoming_shutdown(
             // TCP_NODELAY: without it small responses wait for delayed ACKs (~40 ms).
             tonic::transport::server::TcpIncoming::from(listener).with_nodelay(Some(true)),

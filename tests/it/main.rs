@@ -9,6 +9,7 @@ mod common;
 mod architecture;
 mod cli;
 mod collision_scenarios;
+mod console_e2e;
 mod crash;
 mod cspace_grid;
 mod engine;

@@ -636,3 +636,179 @@ class MonitorMotionResponse(_message.Message):
     versions: Versions
     server_time_s: float
     def __init__(self, t_s: _Optional[float] = ..., advice: _Optional[_Union[Advice, str]] = ..., cause: _Optional[_Union[StopCause, str]] = ..., stop_axes: _Optional[_Iterable[str]] = ..., reason: _Optional[str] = ..., warnings: _Optional[_Iterable[str]] = ..., clearance_m: _Optional[float] = ..., closest: _Optional[_Iterable[str]] = ..., time_to_contact_s: _Optional[float] = ..., contact_bodies: _Optional[_Iterable[str]] = ..., stopping_margin_s: _Optional[float] = ..., braking_time_s: _Optional[float] = ..., deviation_deg: _Optional[_Union[Angles, _Mapping]] = ..., velocities_deg_per_s: _Optional[_Union[Angles, _Mapping]] = ..., moving_axes: _Optional[_Iterable[str]] = ..., versions: _Optional[_Union[Versions, _Mapping]] = ..., server_time_s: _Optional[float] = ...) -> None: ...
+
+class GetSceneRequest(_message.Message):
+    __slots__ = ("pose",)
+    POSE_FIELD_NUMBER: _ClassVar[int]
+    pose: Angles
+    def __init__(self, pose: _Optional[_Union[Angles, _Mapping]] = ...) -> None: ...
+
+class Placement(_message.Message):
+    __slots__ = ("origin", "yaw_deg")
+    ORIGIN_FIELD_NUMBER: _ClassVar[int]
+    YAW_DEG_FIELD_NUMBER: _ClassVar[int]
+    origin: Vec3
+    yaw_deg: float
+    def __init__(self, origin: _Optional[_Union[Vec3, _Mapping]] = ..., yaw_deg: _Optional[float] = ...) -> None: ...
+
+class SceneBody(_message.Message):
+    __slots__ = ("name", "frame", "obstacle", "padding_m", "box", "cylinder", "sphere", "capsule", "frame_placement", "unchecked_with", "in_contact")
+    NAME_FIELD_NUMBER: _ClassVar[int]
+    FRAME_FIELD_NUMBER: _ClassVar[int]
+    OBSTACLE_FIELD_NUMBER: _ClassVar[int]
+    PADDING_M_FIELD_NUMBER: _ClassVar[int]
+    BOX_FIELD_NUMBER: _ClassVar[int]
+    CYLINDER_FIELD_NUMBER: _ClassVar[int]
+    SPHERE_FIELD_NUMBER: _ClassVar[int]
+    CAPSULE_FIELD_NUMBER: _ClassVar[int]
+    FRAME_PLACEMENT_FIELD_NUMBER: _ClassVar[int]
+    UNCHECKED_WITH_FIELD_NUMBER: _ClassVar[int]
+    IN_CONTACT_FIELD_NUMBER: _ClassVar[int]
+    name: str
+    frame: str
+    obstacle: bool
+    padding_m: float
+    box: Box
+    cylinder: Cylinder
+    sphere: Sphere
+    capsule: Capsule
+    frame_placement: Placement
+    unchecked_with: _containers.RepeatedScalarFieldContainer[str]
+    in_contact: bool
+    def __init__(self, name: _Optional[str] = ..., frame: _Optional[str] = ..., obstacle: _Optional[bool] = ..., padding_m: _Optional[float] = ..., box: _Optional[_Union[Box, _Mapping]] = ..., cylinder: _Optional[_Union[Cylinder, _Mapping]] = ..., sphere: _Optional[_Union[Sphere, _Mapping]] = ..., capsule: _Optional[_Union[Capsule, _Mapping]] = ..., frame_placement: _Optional[_Union[Placement, _Mapping]] = ..., unchecked_with: _Optional[_Iterable[str]] = ..., in_contact: _Optional[bool] = ...) -> None: ...
+
+class AxisInfo(_message.Message):
+    __slots__ = ("axis", "motor", "lower_deg", "upper_deg", "speed_deg_per_s", "accel_deg_per_s2", "sense", "wrap", "value_deg")
+    AXIS_FIELD_NUMBER: _ClassVar[int]
+    MOTOR_FIELD_NUMBER: _ClassVar[int]
+    LOWER_DEG_FIELD_NUMBER: _ClassVar[int]
+    UPPER_DEG_FIELD_NUMBER: _ClassVar[int]
+    SPEED_DEG_PER_S_FIELD_NUMBER: _ClassVar[int]
+    ACCEL_DEG_PER_S2_FIELD_NUMBER: _ClassVar[int]
+    SENSE_FIELD_NUMBER: _ClassVar[int]
+    WRAP_FIELD_NUMBER: _ClassVar[int]
+    VALUE_DEG_FIELD_NUMBER: _ClassVar[int]
+    axis: str
+    motor: str
+    lower_deg: float
+    upper_deg: float
+    speed_deg_per_s: float
+    accel_deg_per_s2: float
+    sense: int
+    wrap: bool
+    value_deg: float
+    def __init__(self, axis: _Optional[str] = ..., motor: _Optional[str] = ..., lower_deg: _Optional[float] = ..., upper_deg: _Optional[float] = ..., speed_deg_per_s: _Optional[float] = ..., accel_deg_per_s2: _Optional[float] = ..., sense: _Optional[int] = ..., wrap: _Optional[bool] = ..., value_deg: _Optional[float] = ...) -> None: ...
+
+class BodyPair(_message.Message):
+    __slots__ = ("a", "b", "point")
+    A_FIELD_NUMBER: _ClassVar[int]
+    B_FIELD_NUMBER: _ClassVar[int]
+    POINT_FIELD_NUMBER: _ClassVar[int]
+    a: str
+    b: str
+    point: Vec3
+    def __init__(self, a: _Optional[str] = ..., b: _Optional[str] = ..., point: _Optional[_Union[Vec3, _Mapping]] = ...) -> None: ...
+
+class SceneFrame(_message.Message):
+    __slots__ = ("name", "placement")
+    NAME_FIELD_NUMBER: _ClassVar[int]
+    PLACEMENT_FIELD_NUMBER: _ClassVar[int]
+    name: str
+    placement: Placement
+    def __init__(self, name: _Optional[str] = ..., placement: _Optional[_Union[Placement, _Mapping]] = ...) -> None: ...
+
+class GetSceneResponse(_message.Message):
+    __slots__ = ("instrument", "pose", "bodies", "axes", "frames", "contacts", "clearance_m", "closest", "limit_violations", "allowed_contacts", "versions")
+    INSTRUMENT_FIELD_NUMBER: _ClassVar[int]
+    POSE_FIELD_NUMBER: _ClassVar[int]
+    BODIES_FIELD_NUMBER: _ClassVar[int]
+    AXES_FIELD_NUMBER: _ClassVar[int]
+    FRAMES_FIELD_NUMBER: _ClassVar[int]
+    CONTACTS_FIELD_NUMBER: _ClassVar[int]
+    CLEARANCE_M_FIELD_NUMBER: _ClassVar[int]
+    CLOSEST_FIELD_NUMBER: _ClassVar[int]
+    LIMIT_VIOLATIONS_FIELD_NUMBER: _ClassVar[int]
+    ALLOWED_CONTACTS_FIELD_NUMBER: _ClassVar[int]
+    VERSIONS_FIELD_NUMBER: _ClassVar[int]
+    instrument: str
+    pose: Angles
+    bodies: _containers.RepeatedCompositeFieldContainer[SceneBody]
+    axes: _containers.RepeatedCompositeFieldContainer[AxisInfo]
+    frames: _containers.RepeatedCompositeFieldContainer[SceneFrame]
+    contacts: _containers.RepeatedCompositeFieldContainer[BodyPair]
+    clearance_m: float
+    closest: BodyPair
+    limit_violations: _containers.RepeatedScalarFieldContainer[str]
+    allowed_contacts: _containers.RepeatedCompositeFieldContainer[BodyPair]
+    versions: Versions
+    def __init__(self, instrument: _Optional[str] = ..., pose: _Optional[_Union[Angles, _Mapping]] = ..., bodies: _Optional[_Iterable[_Union[SceneBody, _Mapping]]] = ..., axes: _Optional[_Iterable[_Union[AxisInfo, _Mapping]]] = ..., frames: _Optional[_Iterable[_Union[SceneFrame, _Mapping]]] = ..., contacts: _Optional[_Iterable[_Union[BodyPair, _Mapping]]] = ..., clearance_m: _Optional[float] = ..., closest: _Optional[_Union[BodyPair, _Mapping]] = ..., limit_violations: _Optional[_Iterable[str]] = ..., allowed_contacts: _Optional[_Iterable[_Union[BodyPair, _Mapping]]] = ..., versions: _Optional[_Union[Versions, _Mapping]] = ...) -> None: ...
+
+class GetMapRequest(_message.Message):
+    __slots__ = ()
+    def __init__(self) -> None: ...
+
+class GetMapResponse(_message.Message):
+    __slots__ = ("x_axis", "y_axis", "x0_deg", "dx_deg", "nx", "y0_deg", "dy_deg", "ny", "cell_runs", "road_segments_deg", "base_pose", "a3_follows_a4", "min_clearance_deg", "versions")
+    X_AXIS_FIELD_NUMBER: _ClassVar[int]
+    Y_AXIS_FIELD_NUMBER: _ClassVar[int]
+    X0_DEG_FIELD_NUMBER: _ClassVar[int]
+    DX_DEG_FIELD_NUMBER: _ClassVar[int]
+    NX_FIELD_NUMBER: _ClassVar[int]
+    Y0_DEG_FIELD_NUMBER: _ClassVar[int]
+    DY_DEG_FIELD_NUMBER: _ClassVar[int]
+    NY_FIELD_NUMBER: _ClassVar[int]
+    CELL_RUNS_FIELD_NUMBER: _ClassVar[int]
+    ROAD_SEGMENTS_DEG_FIELD_NUMBER: _ClassVar[int]
+    BASE_POSE_FIELD_NUMBER: _ClassVar[int]
+    A3_FOLLOWS_A4_FIELD_NUMBER: _ClassVar[int]
+    MIN_CLEARANCE_DEG_FIELD_NUMBER: _ClassVar[int]
+    VERSIONS_FIELD_NUMBER: _ClassVar[int]
+    x_axis: str
+    y_axis: str
+    x0_deg: float
+    dx_deg: float
+    nx: int
+    y0_deg: float
+    dy_deg: float
+    ny: int
+    cell_runs: _containers.RepeatedScalarFieldContainer[int]
+    road_segments_deg: _containers.RepeatedScalarFieldContainer[float]
+    base_pose: Angles
+    a3_follows_a4: bool
+    min_clearance_deg: float
+    versions: Versions
+    def __init__(self, x_axis: _Optional[str] = ..., y_axis: _Optional[str] = ..., x0_deg: _Optional[float] = ..., dx_deg: _Optional[float] = ..., nx: _Optional[int] = ..., y0_deg: _Optional[float] = ..., dy_deg: _Optional[float] = ..., ny: _Optional[int] = ..., cell_runs: _Optional[_Iterable[int]] = ..., road_segments_deg: _Optional[_Iterable[float]] = ..., base_pose: _Optional[_Union[Angles, _Mapping]] = ..., a3_follows_a4: _Optional[bool] = ..., min_clearance_deg: _Optional[float] = ..., versions: _Optional[_Union[Versions, _Mapping]] = ...) -> None: ...
+
+class GetAuditLogRequest(_message.Message):
+    __slots__ = ("limit",)
+    LIMIT_FIELD_NUMBER: _ClassVar[int]
+    limit: int
+    def __init__(self, limit: _Optional[int] = ...) -> None: ...
+
+class AuditEntry(_message.Message):
+    __slots__ = ("time", "time_unix_s", "actor", "request_id", "ops", "etag_before", "etag_after", "obstacles_version")
+    TIME_FIELD_NUMBER: _ClassVar[int]
+    TIME_UNIX_S_FIELD_NUMBER: _ClassVar[int]
+    ACTOR_FIELD_NUMBER: _ClassVar[int]
+    REQUEST_ID_FIELD_NUMBER: _ClassVar[int]
+    OPS_FIELD_NUMBER: _ClassVar[int]
+    ETAG_BEFORE_FIELD_NUMBER: _ClassVar[int]
+    ETAG_AFTER_FIELD_NUMBER: _ClassVar[int]
+    OBSTACLES_VERSION_FIELD_NUMBER: _ClassVar[int]
+    time: str
+    time_unix_s: float
+    actor: str
+    request_id: str
+    ops: _containers.RepeatedScalarFieldContainer[str]
+    etag_before: str
+    etag_after: str
+    obstacles_version: int
+    def __init__(self, time: _Optional[str] = ..., time_unix_s: _Optional[float] = ..., actor: _Optional[str] = ..., request_id: _Optional[str] = ..., ops: _Optional[_Iterable[str]] = ..., etag_before: _Optional[str] = ..., etag_after: _Optional[str] = ..., obstacles_version: _Optional[int] = ...) -> None: ...
+
+class GetAuditLogResponse(_message.Message):
+    __slots__ = ("entries", "total")
+    ENTRIES_FIELD_NUMBER: _ClassVar[int]
+    TOTAL_FIELD_NUMBER: _ClassVar[int]
+    entries: _containers.RepeatedCompositeFieldContainer[AuditEntry]
+    total: int
+    def __init__(self, entries: _Optional[_Iterable[_Union[AuditEntry, _Mapping]]] = ..., total: _Optional[int] = ...) -> None: ...

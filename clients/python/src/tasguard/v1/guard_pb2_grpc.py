@@ -90,6 +90,21 @@ class GuardServiceStub:
                 request_serializer=tasguard_dot_v1_dot_guard__pb2.MonitorMotionRequest.SerializeToString,
                 response_deserializer=tasguard_dot_v1_dot_guard__pb2.MonitorMotionResponse.FromString,
                 _registered_method=True)
+        self.GetScene = channel.unary_unary(
+                '/tasguard.v1.GuardService/GetScene',
+                request_serializer=tasguard_dot_v1_dot_guard__pb2.GetSceneRequest.SerializeToString,
+                response_deserializer=tasguard_dot_v1_dot_guard__pb2.GetSceneResponse.FromString,
+                _registered_method=True)
+        self.GetMap = channel.unary_unary(
+                '/tasguard.v1.GuardService/GetMap',
+                request_serializer=tasguard_dot_v1_dot_guard__pb2.GetMapRequest.SerializeToString,
+                response_deserializer=tasguard_dot_v1_dot_guard__pb2.GetMapResponse.FromString,
+                _registered_method=True)
+        self.GetAuditLog = channel.unary_unary(
+                '/tasguard.v1.GuardService/GetAuditLog',
+                request_serializer=tasguard_dot_v1_dot_guard__pb2.GetAuditLogRequest.SerializeToString,
+                response_deserializer=tasguard_dot_v1_dot_guard__pb2.GetAuditLogResponse.FromString,
+                _registered_method=True)
 
 
 class GuardServiceServicer:
@@ -176,6 +191,28 @@ class GuardServiceServicer:
         context.set_details('Method not implemented!')
         raise NotImplementedError('Method not implemented!')
 
+    def GetScene(self, request, context):
+        """Every body and obstacle as world-space shapes at a pose, the axes with their limits and
+        the touching pairs: what a picture of the instrument needs (the web console draws it).
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def GetMap(self, request, context):
+        """The newest configuration-space map (cells, road map) the planner uses, for drawing.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def GetAuditLog(self, request, context):
+        """The audit trail of accepted obstacle updates: who changed what, when.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
 
 def add_GuardServiceServicer_to_server(servicer, server):
     rpc_method_handlers = {
@@ -233,6 +270,21 @@ def add_GuardServiceServicer_to_server(servicer, server):
                     servicer.MonitorMotion,
                     request_deserializer=tasguard_dot_v1_dot_guard__pb2.MonitorMotionRequest.FromString,
                     response_serializer=tasguard_dot_v1_dot_guard__pb2.MonitorMotionResponse.SerializeToString,
+            ),
+            'GetScene': grpc.unary_unary_rpc_method_handler(
+                    servicer.GetScene,
+                    request_deserializer=tasguard_dot_v1_dot_guard__pb2.GetSceneRequest.FromString,
+                    response_serializer=tasguard_dot_v1_dot_guard__pb2.GetSceneResponse.SerializeToString,
+            ),
+            'GetMap': grpc.unary_unary_rpc_method_handler(
+                    servicer.GetMap,
+                    request_deserializer=tasguard_dot_v1_dot_guard__pb2.GetMapRequest.FromString,
+                    response_serializer=tasguard_dot_v1_dot_guard__pb2.GetMapResponse.SerializeToString,
+            ),
+            'GetAuditLog': grpc.unary_unary_rpc_method_handler(
+                    servicer.GetAuditLog,
+                    request_deserializer=tasguard_dot_v1_dot_guard__pb2.GetAuditLogRequest.FromString,
+                    response_serializer=tasguard_dot_v1_dot_guard__pb2.GetAuditLogResponse.SerializeToString,
             ),
     }
     generic_handler = grpc.method_handlers_generic_handler(
@@ -533,6 +585,87 @@ class GuardService:
             '/tasguard.v1.GuardService/MonitorMotion',
             tasguard_dot_v1_dot_guard__pb2.MonitorMotionRequest.SerializeToString,
             tasguard_dot_v1_dot_guard__pb2.MonitorMotionResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def GetScene(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/tasguard.v1.GuardService/GetScene',
+            tasguard_dot_v1_dot_guard__pb2.GetSceneRequest.SerializeToString,
+            tasguard_dot_v1_dot_guard__pb2.GetSceneResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def GetMap(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/tasguard.v1.GuardService/GetMap',
+            tasguard_dot_v1_dot_guard__pb2.GetMapRequest.SerializeToString,
+            tasguard_dot_v1_dot_guard__pb2.GetMapResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def GetAuditLog(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/tasguard.v1.GuardService/GetAuditLog',
+            tasguard_dot_v1_dot_guard__pb2.GetAuditLogRequest.SerializeToString,
+            tasguard_dot_v1_dot_guard__pb2.GetAuditLogResponse.FromString,
             options,
             channel_credentials,
             insecure,

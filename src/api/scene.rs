@@ -1,0 +1,218 @@
+//! Read models for pictures: the instrument as world-space shapes at a pose
+//! ([`scene`]), the configuration-space map as cells and road-map segments ([`map`], from
+//! the engine's [`MapPicture`]), and the audit trail ([`audit`]). The web console draws from these; so can any client.
+
+use std::collections::HashSet;
+
+use super::convert::{angles, pb_vec3, versions};
+use super::pb;
+use parry3d::math::Pose as Iso;
+
+use crate::collision::witness::witness_point;
+use crate::collision::StateChecker;
+use crate::engine::{AuditEntry, MapPicture, Snapshot, Versions};
+use crate::math::Planar;
+use crate::model::{Axis, Body, Frame, Instrument, Part, Pose, Table};
+
+/// Every frame, in [`Frame::index`] order.
+fn all_frames() -> Vec<Frame> {
+    let mut v = vec![Frame::Floor];
+    for t in Table::ALL {
+        for p in [Part::In, Part::Internal, Part::Out] {
+            v.push(Frame::Table(t, p));
+        }
+    }
+    v
+}
+
+fn placement(p: &Planar) -> pb::Placement {
+    pb::Placement {
+        origin: pb_vec3([p.x, p.y, 0.0]),
+        yaw_deg: p.theta.to_degrees(),
+    }
+}
+
+/// A point of the frame `f` (metres) in world coordinates (frames turn about +z only).
+fn world(f: &Planar, v: [f64; 3]) -> [f64; 3] {
+    let (x, y) = f.apply(v[0], v[1]);
+    [x, y, v[2]]
+}
+
+/// The body's shape in world coordinates at the frame placement `f`.
+fn world_shape(b: &Body, f: &Planar) -> Option<pb::scene_body::Shape> {
+    use pb::scene_body::Shape;
+    let p = &b.params;
+    if let Some(x) = &p.cuboid {
+        return Some(Shape::Box(pb::Box {
+            center: pb_vec3(world(f, x.center_m)),
+            size: pb_vec3(x.size_m),
+            yaw_deg: x.yaw_deg + f.theta.to_degrees(),
+        }));
+    }
+    if let Some(c) = &p.cylinder {
+        return Some(Shape::Cylinder(pb::Cylinder {
+            base: pb_vec3(world(f, c.base_m)),
+            radius_m: c.radius_m,
+            height_m: c.height_m,
+        }));
+    }
+    if let Some(s) = &p.sphere {
+        return Some(Shape::Sphere(pb::Sphere {
+            center: pb_vec3(world(f, s.center_m)),
+            radius_m: s.radius_m,
+        }));
+    }
+    p.capsule.as_ref().map(|c| {
+        Shape::Capsule(pb::Capsule {
+            a: pb_vec3(world(f, c.a_m)),
+            b: pb_vec3(world(f, c.b_m)),
+            radius_m: c.radius_m,
+        })
+    })
+}
+
+/// A named pair with its witness point at `frames`.
+fn pair(inst: &Instrument, frames: &[Iso; Frame::COUNT], names: &[String; 2]) -> pb::BodyPair {
+    let point = match (inst.body_index(&names[0]), inst.body_index(&names[1])) {
+        (Some(a), Some(b)) => witness_point(inst, a, b, frames).and_then(pb_vec3),
+        _ => None,
+    };
+    pb::BodyPair {
+        a: names[0].clone(),
+        b: names[1].clone(),
+        point,
+    }
+}
+
+/// The instrument at pose `q` (complete, any finite angles): bodies in world coordinates,
+/// axes, frames, the touching pairs and the clearance, from the snapshot's exact checker.
+pub fn scene(s: &Snapshot, q: &Pose) -> pb::GetSceneResponse {
+    let inst = &s.instrument;
+    let checker: &StateChecker = &s.checker;
+    let report = checker.check_pose(q);
+    let frames = inst.planar_frames(q);
+    let isos = frames.map(Planar::to_iso);
+    let touching: HashSet<&str> = report
+        .contacts
+        .iter()
+        .flat_map(|[a, b]| [a.as_str(), b.as_str()])
+        .collect();
+    let checked: HashSet<(usize, usize)> = inst.pairs.iter().map(|p| (p.a, p.b)).collect();
+    let n = inst.bodies.len();
+    let bodies = inst
+        .bodies
+        .iter()
+        .enumerate()
+        .map(|(i, b)| {
+            let f = &frames[b.frame.index()];
+            pb::SceneBody {
+                name: b.name.clone(),
+                frame: b.frame.to_string(),
+                obstacle: b.is_obstacle,
+                padding_m: b.padding_m,
+                shape: world_shape(b, f),
+                frame_placement: Some(placement(f)),
+                unchecked_with: (0..n)
+                    .filter(|&j| j != i && !checked.contains(&(i.min(j), i.max(j))))
+                    .map(|j| inst.bodies[j].name.clone())
+                    .collect(),
+                in_contact: touching.contains(b.name.as_str()),
+            }
+        })
+        .collect();
+    let axes = Axis::ALL
+        .iter()
+        .map(|&a| {
+            let sp = inst.axis(a);
+            pb::AxisInfo {
+                axis: a.to_string(),
+                motor: sp.motor.clone(),
+                lower_deg: sp.lower_deg,
+                upper_deg: sp.upper_deg,
+                speed_deg_per_s: sp.speed_deg_per_s,
+                accel_deg_per_s2: sp.accel_deg_per_s2.unwrap_or(0.0),
+                sense: sp.sense as i32,
+                wrap: sp.wrap,
+                value_deg: q.get(a),
+            }
+        })
+        .collect();
+    pb::GetSceneResponse {
+        instrument: inst.name().to_string(),
+        pose: Some(angles(q)),
+        bodies,
+        axes,
+        frames: all_frames()
+            .into_iter()
+            .map(|f| pb::SceneFrame {
+                name: f.to_string(),
+                placement: Some(placement(&frames[f.index()])),
+            })
+            .collect(),
+        contacts: report
+            .contacts
+            .iter()
+            .map(|p| pair(inst, &isos, p))
+            .collect(),
+        clearance_m: report.clearance_m,
+        closest: report.closest.as_ref().map(|p| pair(inst, &isos, p)),
+        limit_violations: report
+            .limit_violations
+            .iter()
+            .map(|v| {
+                format!(
+                    "{} = {} deg is outside the limits [{}, {}] deg",
+                    v.axis, v.value_deg, v.lower_deg, v.upper_deg
+                )
+            })
+            .collect(),
+        allowed_contacts: inst
+            .params
+            .allowed_contacts
+            .iter()
+            .map(|[a, b]| pb::BodyPair {
+                a: a.clone(),
+                b: b.clone(),
+                point: None,
+            })
+            .collect(),
+        versions: Some(versions(&Versions::of(s))),
+    }
+}
+
+/// The map picture as the wire carries it.
+pub fn map(p: &MapPicture, v: &Versions) -> pb::GetMapResponse {
+    pb::GetMapResponse {
+        x_axis: p.x_axis.to_string(),
+        y_axis: p.y_axis.to_string(),
+        x0_deg: p.x0_deg,
+        dx_deg: p.dx_deg,
+        nx: p.nx as u32,
+        y0_deg: p.y0_deg,
+        dy_deg: p.dy_deg,
+        ny: p.ny as u32,
+        cell_runs: p
+            .cell_runs
+            .iter()
+            .flat_map(|&(s, k)| [u32::from(s), k])
+            .collect(),
+        road_segments_deg: p.road_segments_deg.iter().flatten().copied().collect(),
+        base_pose: Some(angles(&p.base)),
+        a3_follows_a4: p.a3_follows_a4,
+        min_clearance_deg: p.min_clearance_deg,
+        versions: Some(versions(v)),
+    }
+}
+
+pub fn audit(e: AuditEntry) -> pb::AuditEntry {
+    pb::AuditEntry {
+        time: e.time,
+        time_unix_s: e.time_unix_s,
+        actor: e.actor,
+        request_id: e.request_id.unwrap_or_default(),
+        ops: e.ops,
+        etag_before: e.etag_before,
+        etag_after: e.etag_after,
+        obstacles_version: e.obstacles_version,
+    }
+}

@@ -1,0 +1,78 @@
+//! Where two bodies touch: a point for pictures of a contact (not used by any check).
+
+use parry3d::math::Pose as Iso;
+
+use crate::model::{Frame, Instrument};
+
+/// The midpoint of the closest points of bodies `a` and `b` at the frame poses `frames`
+/// (of the deepest points when they overlap, to about 1e-5 m), world metres. GJK / EPA on the
+/// unpadded shapes; `None` when they are more than 100 m apart.
+pub fn witness_point(
+    inst: &Instrument,
+    a: usize,
+    b: usize,
+    frames: &[Iso; Frame::COUNT],
+) -> Option<[f64; 3]> {
+    let (pa, pb) = (inst.body_pose(a, frames), inst.body_pose(b, frames));
+    let (sa, sb) = (&inst.bodies[a].shape, &inst.bodies[b].shape);
+    let mut c = parry3d::query::details::contact_support_map_support_map(
+        &pa.inv_mul(&pb),
+        sa.as_support_map(),
+        sb.as_support_map(),
+        100.0,
+    )?;
+    c.transform_by_mut(&pa, &pb);
+    let m = (c.point1 + c.point2) * 0.5;
+    Some([m.x, m.y, m.z])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::params::{BodyParams, SphereParams};
+    use crate::model::Pose;
+
+    fn sphere(name: &str, x: f64, r: f64) -> BodyParams {
+        BodyParams {
+            name: name.into(),
+            frame: None,
+            padding_m: 0.0,
+            cuboid: None,
+            cylinder: None,
+            sphere: Some(SphereParams {
+                center_m: [x, 0.0, 0.5],
+                radius_m: r,
+            }),
+            capsule: None,
+        }
+    }
+
+    /// Spheres at x = 1 (r 0.5) and x = 3 (r 0.5): closest points (1.5, 0, 0.5) and
+    /// (2.5, 0, 0.5), midpoint (2, 0, 0.5). Overlapping (x = 1, r 1.5 and x = 3, r 1.0):
+    /// deepest points (2.5, 0, .5) and (2, 0, .5), midpoint 2.25 (EPA: to about 1e-5 m).
+    #[test]
+    fn midpoint_of_closest_and_of_deepest_points() {
+        let p = crate::instrument_file::parse_instrument_toml(
+            crate::instrument_file::DEFAULT_INSTRUMENT_TOML,
+            crate::instrument_file::DEFAULT_INSTRUMENT_NAME,
+        )
+        .expect("default instrument");
+        let base = Instrument::from_params(p).expect("valid");
+        for (ra, rb, x, tol) in [(0.5, 0.5, 2.0, 1e-9), (1.5, 1.0, 2.25, 1e-4)] {
+            let mut obstacles = base.params.obstacles.clone();
+            obstacles.extend([sphere("s1", 1.0, ra), sphere("s2", 3.0, rb)]);
+            let inst = base.with_obstacles(obstacles).expect("valid");
+            let frames = inst.frame_poses(&Pose::default());
+            let (a, b) = (
+                inst.body_index("s1").unwrap(),
+                inst.body_index("s2").unwrap(),
+            );
+            let w = witness_point(&inst, a, b, &frames).expect("within 100 m");
+            assert!(
+                (w[0] - x).abs() < tol && w[1].abs() < tol,
+                "{w:?} vs x = {x}"
+            );
+            assert!((w[2] - 0.5).abs() < tol, "{w:?}");
+        }
+    }
+}

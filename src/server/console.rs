@@ -1,0 +1,237 @@
+//! The operator console: the page built in `web/` (the committed bundle `web/dist/`, embedded
+//! in the binary) served on the gRPC port next to gRPC-web.
+//!
+//! - `GET /`, `/app.js`, `/app.css`, `/view3d.js`: the page, gzip-compressed when the browser
+//!   accepts it, with a content ETag (`If-None-Match` answers 304) and `Cache-Control:
+//!   no-cache`, so a new daemon serves its own page at once.
+//! - Same origin only: no CORS headers are ever sent (a cross-origin page cannot read an
+//!   answer, and its preflight fails), and any request whose `Origin` header names another
+//!   host than the one it was sent to is refused with 403 before it reaches a service.
+//! - A content security policy keeps the page to its own origin (scripts, styles and
+//!   `connect-src`), and forbids framing.
+
+use std::sync::OnceLock;
+
+use axum::extract::Request;
+use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
+use axum::middleware::Next;
+use axum::response::{IntoResponse, Response};
+use sha2::{Digest, Sha256};
+
+/// One embedded file.
+struct Asset {
+    path: &'static str,
+    mime: &'static str,
+    bytes: &'static [u8],
+}
+
+const ASSETS: [Asset; 4] = [
+    Asset {
+        path: "/",
+        mime: "text/html; charset=utf-8",
+        bytes: include_bytes!("../../web/dist/index.html"),
+    },
+    Asset {
+        path: "/app.js",
+        mime: "text/javascript; charset=utf-8",
+        bytes: include_bytes!("../../web/dist/app.js"),
+    },
+    Asset {
+        path: "/app.css",
+        mime: "text/css; charset=utf-8",
+        bytes: include_bytes!("../../web/dist/app.css"),
+    },
+    Asset {
+        path: "/view3d.js",
+        mime: "text/javascript; charset=utf-8",
+        bytes: include_bytes!("../../web/dist/view3d.js"),
+    },
+];
+
+/// The policy for the page: everything from this origin only.
+const CSP: &str = "default-src 'none'; script-src 'self'; style-src 'self'; \
+    connect-src 'self'; img-src 'self' data: blob:; base-uri 'none'; form-action 'none'; \
+    frame-ancestors 'none'";
+
+/// Compressed bodies and ETags, computed once.
+struct Prepared {
+    gzip: Vec<u8>,
+    etag: HeaderValue,
+}
+
+fn prepared() -> &'static [Prepared] {
+    static P: OnceLock<Vec<Prepared>> = OnceLock::new();
+    P.get_or_init(|| {
+        ASSETS
+            .iter()
+            .map(|a| {
+                use std::io::Write;
+                let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+                gz.write_all(a.bytes).expect("gzip into memory");
+                let digest = Sha256::digest(a.bytes);
+                let tag: String = digest[..8].iter().map(|b| format!("{b:02x}")).collect();
+                Prepared {
+                    gzip: gz.finish().expect("gzip into memory"),
+                    etag: HeaderValue::from_str(&format!("\"{tag}\"")).expect("hex etag"),
+                }
+            })
+            .collect()
+    })
+}
+
+/// Sizes of the first load (index, script, style): raw bytes and gzip bytes.
+pub fn first_load_bytes() -> (usize, usize) {
+    let p = prepared();
+    (0..3).fold((0, 0), |(r, g), i| {
+        (r + ASSETS[i].bytes.len(), g + p[i].gzip.len())
+    })
+}
+
+fn accepts_gzip(h: &HeaderMap) -> bool {
+    h.get_all(header::ACCEPT_ENCODING)
+        .iter()
+        .filter_map(|v| v.to_str().ok())
+        .flat_map(|v| v.split(','))
+        .any(|e| {
+            let mut parts = e.split(';');
+            let name = parts.next().unwrap_or("").trim();
+            let refused = parts.any(|q| q.trim().replace(' ', "") == "q=0");
+            (name.eq_ignore_ascii_case("gzip") || name == "*") && !refused
+        })
+}
+
+fn serve(i: usize, h: &HeaderMap) -> Response {
+    let (a, p) = (&ASSETS[i], &prepared()[i]);
+    let mut res = if h
+        .get(header::IF_NONE_MATCH)
+        .is_some_and(|v| v.as_bytes() == p.etag.as_bytes())
+    {
+        StatusCode::NOT_MODIFIED.into_response()
+    } else if accepts_gzip(h) {
+        let mut r = p.gzip.clone().into_response();
+        r.headers_mut()
+            .insert(header::CONTENT_ENCODING, HeaderValue::from_static("gzip"));
+        r
+    } else {
+        a.bytes.into_response()
+    };
+    let hs = res.headers_mut();
+    hs.insert(header::CONTENT_TYPE, HeaderValue::from_static(a.mime));
+    hs.insert(header::ETAG, p.etag.clone());
+    hs.insert(header::CACHE_CONTROL, HeaderValue::from_static("no-cache"));
+    hs.insert(header::VARY, HeaderValue::from_static("Accept-Encoding"));
+    hs.insert(
+        header::X_CONTENT_TYPE_OPTIONS,
+        HeaderValue::from_static("nosniff"),
+    );
+    hs.insert(
+        header::REFERRER_POLICY,
+        HeaderValue::from_static("no-referrer"),
+    );
+    hs.insert(header::X_FRAME_OPTIONS, HeaderValue::from_static("DENY"));
+    hs.insert(
+        header::CONTENT_SECURITY_POLICY,
+        HeaderValue::from_static(CSP),
+    );
+    res
+}
+
+/// The authority (`host[:port]`) a request was sent to: HTTP/2 `:authority`, else `Host`.
+fn authority(req: &Request) -> Option<String> {
+    req.uri()
+        .authority()
+        .map(|a| a.as_str().to_string())
+        .or_else(|| {
+            req.headers()
+                .get(header::HOST)
+                .and_then(|h| h.to_str().ok())
+                .map(str::to_string)
+        })
+}
+
+/// True when an `Origin` header names the authority the request went to (any scheme: one
+/// port speaks either TLS or plain text, never both).
+pub fn same_origin(origin: &str, authority: &str) -> bool {
+    origin
+        .split_once("://")
+        .is_some_and(|(_, host)| host.eq_ignore_ascii_case(authority))
+}
+
+/// Refuses requests from other origins (403); requests without `Origin` (gRPC clients,
+/// curl, same-origin page loads) pass.
+async fn origin_guard(req: Request, next: Next) -> Response {
+    if let Some(origin) = req.headers().get(header::ORIGIN) {
+        let ok = match (origin.to_str(), authority(&req)) {
+            (Ok(o), Some(a)) => same_origin(o, &a),
+            _ => false,
+        };
+        if !ok {
+            tracing::warn!(origin = ?origin, path = %req.uri().path(), "cross-origin request refused");
+            return (
+                StatusCode::FORBIDDEN,
+                "cross-origin requests are refused: open the console from this daemon's own address\n",
+            )
+                .into_response();
+        }
+    }
+    next.run(req).await
+}
+
+/// The gRPC routes plus the page, behind the same-origin guard.
+pub fn with_console(routes: tonic::service::Routes) -> tonic::service::Routes {
+    let mut router = routes.into_axum_router();
+    for (i, a) in ASSETS.iter().enumerate() {
+        router = router.route(
+            a.path,
+            axum::routing::get(move |h: HeaderMap| async move { serve(i, &h) }),
+        );
+    }
+    router.layer(axum::middleware::from_fn(origin_guard)).into()
+}
+
+/// The address to print for people: `http(s)://host:port/` (an unspecified listen address
+/// is shown as localhost).
+pub fn url(listen: std::net::SocketAddr, tls: bool) -> String {
+    let scheme = if tls { "https" } else { "http" };
+    let host = match listen.ip() {
+        ip if ip.is_unspecified() => "localhost".to_string(),
+        std::net::IpAddr::V6(ip) => format!("[{ip}]"),
+        ip => ip.to_string(),
+    };
+    format!("{scheme}://{host}:{}/", listen.port())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn origin_rules() {
+        assert!(same_origin("http://127.0.0.1:55001", "127.0.0.1:55001"));
+        assert!(same_origin(
+            "https://Guard.example:443",
+            "guard.example:443"
+        ));
+        assert!(!same_origin("http://evil.example", "127.0.0.1:55001"));
+        assert!(!same_origin("http://127.0.0.1:55002", "127.0.0.1:55001"));
+        assert!(!same_origin("null", "127.0.0.1:55001"));
+    }
+
+    #[test]
+    fn gzip_negotiation() {
+        let mut h = HeaderMap::new();
+        assert!(!accepts_gzip(&h));
+        h.insert(header::ACCEPT_ENCODING, "br, gzip;q=0.8".parse().unwrap());
+        assert!(accepts_gzip(&h));
+        h.insert(header::ACCEPT_ENCODING, "gzip;q=0, br".parse().unwrap());
+        assert!(!accepts_gzip(&h));
+    }
+
+    #[test]
+    fn urls() {
+        let u = |s: &str, tls| url(s.parse().unwrap(), tls);
+        assert_eq!(u("127.0.0.1:50051", false), "http://127.0.0.1:50051/");
+        assert_eq!(u("0.0.0.0:50051", true), "https://localhost:50051/");
+        assert_eq!(u("[::1]:9", false), "http://[::1]:9/");
+    }
+}
