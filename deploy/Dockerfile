@@ -17,13 +17,16 @@
 FROM rust:1-slim-bookworm AS builder
 WORKDIR /src
 # Only what the build reads (deploy/Dockerfile.dockerignore keeps target/, .venv/ and .git/
-# out of the context). protoc is not needed: build.rs compiles proto/ with protox. config/ holds the embedded default instrument;
+# out of the context). protoc is not needed: build.rs compiles proto/ with protox. config/ holds the embedded default instrument
+# and web/dist the embedded console;
 # benches/ must exist because Cargo.toml declares [[bench]] targets.
 COPY Cargo.toml Cargo.lock build.rs ./
 COPY proto ./proto
 COPY config ./config
 COPY benches ./benches
 COPY src ./src
+# The operator console is embedded (include_bytes! in src/server/console.rs): its built bundle.
+COPY web ./web
 RUN --mount=type=cache,target=/usr/local/cargo/registry \
     --mount=type=cache,target=/usr/local/cargo/git \
     --mount=type=cache,target=/src/target \
