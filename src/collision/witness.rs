@@ -34,16 +34,11 @@ mod tests {
 
     fn sphere(name: &str, x: f64, r: f64) -> BodyParams {
         BodyParams {
-            name: name.into(),
-            frame: None,
-            padding_m: 0.0,
-            cuboid: None,
-            cylinder: None,
             sphere: Some(SphereParams {
                 center_m: [x, 0.0, 0.5],
                 radius_m: r,
             }),
-            capsule: None,
+            ..BodyParams::named(name)
         }
     }
 
