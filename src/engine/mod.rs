@@ -12,6 +12,7 @@
 //! new checker at once and keeps the old map until the new one is built. Updates are
 //! serialised by one mutex around the writer path; readers never block.
 
+mod audit;
 mod guard;
 mod ops;
 mod picture;

@@ -17,6 +17,7 @@ use std::collections::VecDeque;
 use std::fs::{self, File, OpenOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use serde::{Deserialize, Serialize};
@@ -83,6 +84,8 @@ pub struct Store {
     dir: PathBuf,
     instrument: String,
     requests: VecDeque<RequestRecord>,
+    /// Lines in `audit.jsonl`, `usize::MAX` until first counted.
+    audit_lines: AtomicUsize,
     /// Exclusive lock on `dir/lock`, held while the store is open: two daemons on one data
     /// directory would overwrite each other's updates.
     _lock: File,
@@ -123,6 +126,7 @@ impl Store {
             dir: dir.to_path_buf(),
             instrument: instrument.to_string(),
             requests: VecDeque::new(),
+            audit_lines: AtomicUsize::new(usize::MAX),
             _lock: lock_dir(dir)?,
         };
         let path = store.path();
@@ -237,40 +241,39 @@ impl Store {
             .map_err(|e| io_err("cannot open", &path, e))?;
         f.write_all(&line)
             .and_then(|_| f.sync_data())
-            .map_err(|e| io_err("cannot append to", &path, e))
+            .map_err(|e| io_err("cannot append to", &path, e))?;
+        // Counted lines stay counted; an uncounted trail is counted at the next read.
+        let _ = self
+            .audit_lines
+            .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |n| {
+                (n != usize::MAX).then(|| n + 1)
+            });
+        Ok(())
     }
 
-    /// The newest `limit` entries of the audit trail (oldest first) and the trail's length.
-    /// A missing trail is empty; a line that does not parse is skipped with a warning (a
-    /// crash can cut the last line short).
+    /// The newest `limit` entries of the audit trail (oldest first) and the trail's length
+    /// (its lines). Reads the trail backwards from its end, only as far as the entries need;
+    /// the length is counted once (line breaks, no parsing) and then kept by
+    /// [`Store::append_audit`]. A missing trail is empty; a line that does not parse is
+    /// skipped with a warning (a crash can cut the last line short).
     pub fn read_audit(&self, limit: usize) -> Result<(Vec<AuditEntry>, usize), EngineError> {
-        use std::io::BufRead;
         let path = self.audit_path();
-        let f = match File::open(&path) {
+        let mut f = match File::open(&path) {
             Ok(f) => f,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((Vec::new(), 0)),
             Err(e) => return Err(io_err("cannot open", &path, e)),
         };
-        let mut newest = VecDeque::with_capacity(limit.min(1024));
-        let mut total = 0;
-        for (n, line) in std::io::BufReader::new(f).lines().enumerate() {
-            let line = line.map_err(|e| io_err("cannot read", &path, e))?;
-            match serde_json::from_str::<AuditEntry>(&line) {
-                Ok(e) => {
-                    total += 1;
-                    if newest.len() == limit {
-                        newest.pop_front();
-                    }
-                    if limit > 0 {
-                        newest.push_back(e);
-                    }
-                }
-                Err(e) => {
-                    tracing::warn!(file = %path.display(), line = n + 1, error = %e, "skipping an audit line")
-                }
+        let read = |e| io_err("cannot read", &path, e);
+        let lines = super::audit::tail_lines(&mut f, limit).map_err(read)?;
+        let total = match self.audit_lines.load(Ordering::Relaxed) {
+            usize::MAX => {
+                let n = super::audit::count_lines(&mut f).map_err(read)?;
+                self.audit_lines.store(n, Ordering::Relaxed);
+                n
             }
-        }
-        Ok((newest.into(), total))
+            n => n,
+        };
+        Ok((super::audit::parse(&path, &lines), total))
     }
 }
 
