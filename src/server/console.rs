@@ -9,6 +9,9 @@
 //!   host than the one it was sent to is refused with 403 before it reaches a service.
 //! - A content security policy keeps the page to its own origin (scripts, styles and
 //!   `connect-src`), and forbids framing.
+//! - The large unary reads the page makes (the map above all) are gzip-compressed over HTTP
+//!   (`Content-Encoding`, which the browser undoes itself) when the request is gRPC-web and
+//!   accepts gzip. Streams (`WatchEvents`, `MonitorMotion`) are never buffered or compressed.
 
 use std::sync::OnceLock;
 
@@ -177,6 +180,56 @@ async fn origin_guard(req: Request, next: Next) -> Response {
     next.run(req).await
 }
 
+/// Unary reads whose gRPC-web answers are gzip-compressed (whole answers, so never a stream).
+const COMPRESSED_RPCS: [&str; 4] = [
+    "/tasguard.v1.GuardService/GetMap",
+    "/tasguard.v1.GuardService/GetScene",
+    "/tasguard.v1.GuardService/GetAuditLog",
+    "/tasguard.v1.GuardService/GetObstacles",
+];
+
+/// Largest answer compressed; a bigger one goes out as it is.
+const MAX_COMPRESSED_BYTES: usize = 64 << 20;
+
+fn is_grpc_web(h: &HeaderMap) -> bool {
+    h.get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.starts_with("application/grpc-web"))
+}
+
+/// gzip over HTTP for the unary reads in [`COMPRESSED_RPCS`] (gRPC-web only: native gRPC
+/// clients negotiate gRPC compression themselves).
+async fn compress_reads(req: Request, next: Next) -> Response {
+    let h = req.headers();
+    let gzip = COMPRESSED_RPCS.contains(&req.uri().path()) && is_grpc_web(h) && accepts_gzip(h);
+    let res = next.run(req).await;
+    if !gzip || res.headers().contains_key(header::CONTENT_ENCODING) {
+        return res;
+    }
+    let (mut parts, body) = res.into_parts();
+    let bytes = match axum::body::to_bytes(body, MAX_COMPRESSED_BYTES).await {
+        Ok(b) => b,
+        Err(e) => {
+            tracing::warn!(error = %e, "cannot read an answer to compress it");
+            return (StatusCode::INTERNAL_SERVER_ERROR, "answer too large\n").into_response();
+        }
+    };
+    use std::io::Write;
+    let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+    let gz = match gz.write_all(&bytes).and_then(|_| gz.finish()) {
+        Ok(gz) => gz,
+        Err(_) => return Response::from_parts(parts, axum::body::Body::from(bytes)),
+    };
+    parts.headers.remove(header::CONTENT_LENGTH);
+    parts
+        .headers
+        .insert(header::CONTENT_ENCODING, HeaderValue::from_static("gzip"));
+    parts
+        .headers
+        .insert(header::VARY, HeaderValue::from_static("Accept-Encoding"));
+    Response::from_parts(parts, axum::body::Body::from(gz))
+}
+
 /// The gRPC routes plus the page, behind the same-origin guard.
 pub fn with_console(routes: tonic::service::Routes) -> tonic::service::Routes {
     let mut router = routes.into_axum_router();
@@ -186,7 +239,10 @@ pub fn with_console(routes: tonic::service::Routes) -> tonic::service::Routes {
             axum::routing::get(move |h: HeaderMap| async move { serve(i, &h) }),
         );
     }
-    router.layer(axum::middleware::from_fn(origin_guard)).into()
+    router
+        .layer(axum::middleware::from_fn(compress_reads))
+        .layer(axum::middleware::from_fn(origin_guard))
+        .into()
 }
 
 /// The address to print for people: `http(s)://host:port/` (an unspecified listen address

@@ -14,14 +14,14 @@ use tonic::{Code, Request};
 
 const TOKEN: &str = "console-token";
 
-struct Daemon {
-    addr: SocketAddr,
+pub struct Daemon {
+    pub addr: SocketAddr,
     _dir: tempfile::TempDir,
     _stop: tokio::sync::oneshot::Sender<()>,
 }
 
 /// The default instrument at 2° cells (quick in debug builds), with a token.
-async fn start() -> Daemon {
+pub async fn start() -> Daemon {
     let dir = tempfile::tempdir().unwrap();
     let mut params = tasguard::instrument_file::parse_instrument_toml(
         tasguard::instrument_file::DEFAULT_INSTRUMENT_TOML,
@@ -55,7 +55,7 @@ async fn start() -> Daemon {
     }
 }
 
-async fn client(d: &Daemon) -> GuardServiceClient<tonic::transport::Channel> {
+pub async fn client(d: &Daemon) -> GuardServiceClient<tonic::transport::Channel> {
     GuardServiceClient::connect(format!("http://{}", d.addr))
         .await
         .unwrap()
@@ -268,7 +268,11 @@ async fn audit_log_lists_accepted_updates() {
 }
 
 /// One HTTP/1.1 exchange on a fresh connection: (status, lower-case headers, body).
-async fn http1(addr: SocketAddr, head: &str, body: &[u8]) -> (u16, Vec<(String, String)>, Vec<u8>) {
+pub async fn http1(
+    addr: SocketAddr,
+    head: &str,
+    body: &[u8],
+) -> (u16, Vec<(String, String)>, Vec<u8>) {
     let mut s = tokio::net::TcpStream::connect(addr).await.unwrap();
     let req = format!(
         "{head}\r\nHost: {addr}\r\nConnection: close\r\nContent-Length: {}\r\n\r\n",
@@ -314,7 +318,7 @@ fn dechunk(mut b: &[u8]) -> Vec<u8> {
     }
 }
 
-fn header<'a>(h: &'a [(String, String)], k: &str) -> Option<&'a str> {
+pub fn header<'a>(h: &'a [(String, String)], k: &str) -> Option<&'a str> {
     h.iter().find(|(n, _)| n == k).map(|(_, v)| v.as_str())
 }
 

@@ -10,6 +10,7 @@ mod architecture;
 mod cli;
 mod collision_scenarios;
 mod console_e2e;
+mod console_wire;
 mod crash;
 mod cspace_grid;
 mod engine;
