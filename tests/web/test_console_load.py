@@ -20,6 +20,18 @@ def test_page_loads_with_no_console_errors_and_shows_serving(console, daemon):
     c.shot("console-laptop.png")
 
 
+def test_map_is_fetched_once_and_compressed(console):
+    """The page fetches the map once (again only after a rebuild), gzip-compressed
+    (Content-Encoding) to under 60 % of its size."""
+    c = console.open()
+    c.page.wait_for_timeout(1500)
+    sizes = c.page.evaluate(
+        "performance.getEntriesByType('resource').filter((r) => r.name.endsWith('/GetMap'))"
+        ".map((e) => [e.encodedBodySize, e.decodedBodySize])")
+    assert len(sizes) == 1, f"GetMap fetched {len(sizes)} times"
+    assert sizes[0][1] > 5_000 and sizes[0][0] < 0.6 * sizes[0][1], sizes
+
+
 def test_tablet_width_has_one_column(browser, daemon):
     c = Console(browser, daemon, viewport=TABLET).open()
     try:

@@ -119,7 +119,7 @@ function main(): void {
   on("check", sceneReadout);
   on("scene", () => void draw3d());
   on("check", () => void draw3d());
-  on("map", () => void loadMap());
+  on("rebuilt", () => void loadMap());
   on("changed", () => {
     void loadObstacles();
     void showPose(state.pose);

@@ -61,7 +61,8 @@ export const state: State = { connected: false, statusAt: 0, blocked: [], propos
 export type Topic =
   | "status"
   | "connection"
-  | "map"
+  | "map" // the page has a new map (drawn from state.map)
+  | "rebuilt" // the daemon finished (or failed) a rebuild: fetch the map again
   | "obstacles"
   | "scene"
   | "plan"

@@ -73,7 +73,7 @@ async function watch(): Promise<void> {
           case "rebuildFinished":
           case "rebuildFailed":
             await refresh();
-            emit("map");
+            emit("rebuilt");
             break;
           default:
             break;
