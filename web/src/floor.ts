@@ -1,6 +1,7 @@
 // The floor view: a top view of the hall to scale (metres), bodies at the shown pose,
 // obstacles, bodies in contact in red, the contact point, the last safe pose as a ghost.
-// Drag an obstacle to propose a move (dry run first); click one to select it.
+// Drag an obstacle to propose a move (dry run first); click one to select it. Wheel or the
+// +/− buttons zoom (about the pointer), dragging the floor pans, Fit shows the whole hall.
 
 import { byId, fill, fitCanvas } from "./dom";
 import { metres } from "./format";
@@ -13,6 +14,11 @@ let view = { scale: 1, x0: 0, y1: 0, w: 0, h: 0 };
 let hallBounds: [number, number, number, number] | null = null;
 let dragHandler: (name: string, dx: number, dy: number) => void = () => {};
 let drag: { name: string; from: [number, number]; moved: boolean } | null = null;
+/** Zoom factor over the whole-hall view and the view's centre (m; NaN = the hall's centre). */
+let zoom = { k: 1, cx: NaN, cy: NaN };
+let pan: { from: [number, number]; cx: number; cy: number } | null = null;
+const MAX_ZOOM = 16;
+const clamp = (v: number, lo: number, hi: number) => Math.min(Math.max(v, lo), Math.max(lo, hi));
 
 const toPx = (x: number, y: number): [number, number] => [
   PAD_PX + (x - view.x0) * view.scale,
@@ -69,19 +75,29 @@ function drawBody(ctx: CanvasRenderingContext2D, b: SceneBody, o: Outline): void
   ctx.stroke();
 }
 
+/** The part of the floor in view (m): x0, y0, x1, y1. */
+function visible(): [number, number, number, number] {
+  return [view.x0, view.y1 - view.h / view.scale, view.x0 + view.w / view.scale, view.y1];
+}
+
+/** Grid step (m): 1 m, or 0.1 m when a metre is wider than 250 px. Labels every 5 steps. */
+const gridStep = () => (view.scale > 250 ? 0.1 : 1);
+const isMajor = (v: number) => Math.abs(v / (5 * gridStep()) - Math.round(v / (5 * gridStep()))) < 1e-6;
+
 function grid(ctx: CanvasRenderingContext2D, b: [number, number, number, number]): void {
   ctx.save();
-  for (let x = Math.ceil(b[0]); x <= b[2]; x++) {
+  const st = gridStep();
+  for (let x = Math.ceil(b[0] / st) * st; x <= b[2] + 1e-9; x += st) {
     const [px] = toPx(x, 0);
-    ctx.strokeStyle = x % 5 === 0 ? "#d1d5db" : "#eef0f3";
+    ctx.strokeStyle = isMajor(x) ? "#d1d5db" : "#eef0f3";
     ctx.beginPath();
     ctx.moveTo(px, PAD_PX);
     ctx.lineTo(px, PAD_PX + view.h);
     ctx.stroke();
   }
-  for (let y = Math.ceil(b[1]); y <= b[3]; y++) {
+  for (let y = Math.ceil(b[1] / st) * st; y <= b[3] + 1e-9; y += st) {
     const [, py] = toPx(0, y);
-    ctx.strokeStyle = y % 5 === 0 ? "#d1d5db" : "#eef0f3";
+    ctx.strokeStyle = isMajor(y) ? "#d1d5db" : "#eef0f3";
     ctx.beginPath();
     ctx.moveTo(PAD_PX, py);
     ctx.lineTo(PAD_PX + view.w, py);
@@ -90,29 +106,34 @@ function grid(ctx: CanvasRenderingContext2D, b: [number, number, number, number]
   ctx.restore();
 }
 
-/** Axis labels every 5 m and a 1 m scale bar, in the margins. */
+/** Axis labels every 5 grid steps, a scale bar and the zoom, in the margins. */
 function labels(ctx: CanvasRenderingContext2D, b: [number, number, number, number]): void {
   ctx.save();
   ctx.font = "11px system-ui, sans-serif";
   ctx.fillStyle = "#6b7280";
   ctx.textAlign = "center";
-  for (let x = Math.ceil(b[0] / 5) * 5; x <= b[2]; x += 5) {
+  // Labels every 5 grid steps, or every step when 5 steps are wider than 350 px.
+  const major = 5 * gridStep() * view.scale > 350 ? gridStep() : 5 * gridStep();
+  const text = (v: number) => `${Math.round(v * 10) / 10}`;
+  for (let x = Math.ceil(b[0] / major) * major; x <= b[2] + 1e-9; x += major) {
     const [px] = toPx(x, 0);
-    ctx.fillText(`${x}`, px, PAD_PX + view.h + 14);
+    ctx.fillText(text(x), px, PAD_PX + view.h + 14);
   }
   ctx.textAlign = "right";
-  for (let y = Math.ceil(b[1] / 5) * 5; y <= b[3]; y += 5) {
+  for (let y = Math.ceil(b[1] / major) * major; y <= b[3] + 1e-9; y += major) {
     const [, py] = toPx(0, y);
-    ctx.fillText(`${y}`, PAD_PX - 5, py + 4);
+    ctx.fillText(text(y), PAD_PX - 5, py + 4);
   }
+  if (zoom.k > 1) ctx.fillText(`zoom ×${zoom.k.toFixed(1)} · Fit shows the hall`, PAD_PX + view.w, PAD_PX - 12);
   ctx.textAlign = "left";
   ctx.fillText("x (m)", PAD_PX + view.w - 30, PAD_PX + view.h + 26);
   ctx.fillText("y (m)", 2, PAD_PX - 12);
-  // Scale bar: 1 m.
+  // Scale bar: the longest of 0.1 / 0.2 / 0.5 / 1 / 2 / 5 m that fits in 140 px.
+  const bar = [5, 2, 1, 0.5, 0.2, 0.1].find((m) => m * view.scale <= 140) ?? 0.1;
   const [sx, sy] = [PAD_PX, PAD_PX + view.h + 22];
   ctx.fillStyle = "#111827";
-  ctx.fillRect(sx, sy, view.scale, 3);
-  ctx.fillText("1 m", sx + view.scale + 4, sy + 5);
+  ctx.fillRect(sx, sy, bar * view.scale, 3);
+  ctx.fillText(bar < 1 ? `${bar * 100} cm` : `${bar} m`, sx + bar * view.scale + 4, sy + 5);
   ctx.restore();
 }
 
@@ -130,12 +151,18 @@ export function drawFloor(): void {
   }
   // Keep the frame of the whole hall steady while poses change.
   const b = (hallBounds = hallBounds ?? sceneBounds(s));
-  const w = cssW - 2 * PAD_PX;
-  view = { scale: w / (b[2] - b[0]), x0: b[0], y1: b[3], w, h: (w * (b[3] - b[1])) / (b[2] - b[0]) };
+  layout(b, cssW);
   const ctx = fitCanvas(canvas, cssW, view.h + 2 * PAD_PX);
   ctx.clearRect(0, 0, cssW, view.h + 2 * PAD_PX);
-  grid(ctx, b);
-  labels(ctx, b);
+  const [v0, v1, v2, v3] = visible();
+  const vis: [number, number, number, number] = [Math.max(b[0], v0), Math.max(b[1], v1), Math.min(b[2], v2), Math.min(b[3], v3)];
+  labels(ctx, vis);
+  // Everything else inside the plot (zoomed in, shapes reach past its edges).
+  ctx.save();
+  ctx.beginPath();
+  ctx.rect(PAD_PX, PAD_PX, view.w, view.h);
+  ctx.clip();
+  grid(ctx, vis);
 
   // Floor first, then the instrument from the highest-reaching parts down, so that what
   // stands on a table is on top.
@@ -238,6 +265,42 @@ export function drawFloor(): void {
     ctx.fillText(p.body.name, px, py + 13);
   }
   ctx.restore();
+  ctx.restore(); // the plot's clip
+}
+
+/** The view for the hall bounds `b` at the current zoom, the canvas `cssW` wide; the
+ * canvas keeps the whole hall's height at any zoom, and the view stays inside the hall. */
+function layout(b: [number, number, number, number], cssW: number): void {
+  const w = cssW - 2 * PAD_PX;
+  const s0 = w / (b[2] - b[0]);
+  const h = s0 * (b[3] - b[1]);
+  const scale = s0 * zoom.k;
+  const [hw, hh] = [w / 2 / scale, h / 2 / scale];
+  const cx = clamp(Number.isNaN(zoom.cx) ? (b[0] + b[2]) / 2 : zoom.cx, b[0] + hw, b[2] - hw);
+  const cy = clamp(Number.isNaN(zoom.cy) ? (b[1] + b[3]) / 2 : zoom.cy, b[1] + hh, b[3] - hh);
+  zoom = { k: zoom.k, cx, cy };
+  view = { scale, x0: cx - hw, y1: cy + hh, w, h };
+}
+
+/** Zooms by `factor` about the canvas point (px, py) (CSS pixels), which keeps its place. */
+export function zoomAt(factor: number, px: number, py: number): void {
+  const [mx, my] = toM(px, py);
+  const k = clamp(zoom.k * factor, 1, MAX_ZOOM);
+  const scale = (view.scale * k) / zoom.k;
+  const [x0, y1] = [mx - (px - PAD_PX) / scale, my + (py - PAD_PX) / scale];
+  zoom = { k, cx: x0 + view.w / 2 / scale, cy: y1 - view.h / 2 / scale };
+  drawFloor();
+}
+
+/** The whole hall again. */
+export function zoomFit(): void {
+  zoom = { k: 1, cx: NaN, cy: NaN };
+  drawFloor();
+}
+
+/** Zoom factor and metres per CSS pixel (for tests). */
+export function floorZoom(): { k: number; pxPerM: number } {
+  return { k: zoom.k, pxPerM: view.scale };
 }
 
 function hit(px: number, py: number): SceneBody | undefined {
@@ -270,15 +333,25 @@ export function initFloor(): void {
   canvas.addEventListener("pointerdown", (ev) => {
     const [px, py] = local(ev);
     const b = hit(px, py);
-    if (!b) return;
-    drag = { name: b.name, from: toM(px, py), moved: false };
     canvas.setPointerCapture(ev.pointerId);
+    if (!b) {
+      // The floor itself: pan (zoomed in).
+      if (zoom.k > 1) pan = { from: [px, py], cx: zoom.cx, cy: zoom.cy };
+      return;
+    }
+    drag = { name: b.name, from: toM(px, py), moved: false };
   });
   canvas.addEventListener("pointermove", (ev) => {
     const [px, py] = local(ev);
+    if (pan) {
+      zoom.cx = pan.cx - (px - pan.from[0]) / view.scale;
+      zoom.cy = pan.cy + (py - pan.from[1]) / view.scale;
+      drawFloor();
+      return;
+    }
     if (!drag) {
       const b = hit(px, py);
-      canvas.style.cursor = b ? "grab" : "default";
+      canvas.style.cursor = b ? "grab" : zoom.k > 1 ? "move" : "default";
       const [x, y] = toM(px, py);
       fill(byId("floor-readout"), `x ${metres(x)}, y ${metres(y)}${b ? ` · ${b.name} (drag to move)` : ""}`);
       return;
@@ -293,6 +366,7 @@ export function initFloor(): void {
     }
   });
   canvas.addEventListener("pointerup", () => {
+    pan = null;
     if (!drag) return;
     const d = drag;
     drag = null;
@@ -303,6 +377,21 @@ export function initFloor(): void {
       emit("selected");
     }
   });
+  canvas.addEventListener(
+    "wheel",
+    (ev) => {
+      // Zoomed fully out, scrolling down scrolls the page.
+      if (zoom.k <= 1 && ev.deltaY > 0) return;
+      ev.preventDefault();
+      const [px, py] = local(ev);
+      zoomAt(ev.deltaY < 0 ? 1.25 : 0.8, px, py);
+    },
+    { passive: false },
+  );
+  const mid = (): [number, number] => [PAD_PX + view.w / 2, PAD_PX + view.h / 2];
+  byId("zoom-in").addEventListener("click", () => zoomAt(1.5, ...mid()));
+  byId("zoom-out").addEventListener("click", () => zoomAt(1 / 1.5, ...mid()));
+  byId("zoom-fit").addEventListener("click", zoomFit);
   for (const t of ["scene", "check", "selected", "obstacles"] as const) on(t, drawFloor);
   new ResizeObserver(() => drawFloor()).observe(canvas.parentElement as HTMLElement);
 }

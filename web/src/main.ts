@@ -6,7 +6,7 @@ import { byId, fill, h } from "./dom";
 import { anglesOf, metres, poseOf, poseText, type Pose } from "./format";
 import { decodeMap } from "./mapmodel";
 import { drawMap, initMap, mapPixel, onMapClick } from "./mapview";
-import { drawFloor, floorPixel, initFloor, onObstacleDrag, shownScene } from "./floor";
+import { drawFloor, floorPixel, floorZoom, initFloor, onObstacleDrag, shownScene } from "./floor";
 import { initPlan, planPoses } from "./plan";
 import { initCheck } from "./check";
 import { initObstacles, proposeMove } from "./obstacles";
@@ -98,6 +98,7 @@ function viewToggle(): void {
     byId("view-floor").classList.toggle("on", !three);
     byId("view-3d").classList.toggle("on", three);
     byId("floor").hidden = three;
+    byId("floor-zoom").hidden = three;
     byId("view3d").hidden = !three;
     if (three) void draw3d();
     else drawFloor();
@@ -160,6 +161,7 @@ function main(): void {
     value: Object.freeze({
       mapPixel,
       floorPixel,
+      floorZoom,
       plan: () => state.plan,
       map: () => state.map,
       scene: () => shownScene(),
