@@ -31,7 +31,6 @@ export async function plan(start: Where, goal: Where): Promise<void> {
   const req = (exportFormat: ExportFormat) =>
     guard.planPath({ start: { kind: start }, goal: { kind: goal }, strategy, mode, exportFormat });
   fill(byId("plan-result"), h("p", { class: "muted" }, "planning…"));
-  const rest = Promise.all(FORMATS.slice(1).map(([, f]) => req(f)));
   let r: PlanPathResponse;
   try {
     r = await req(ExportFormat.NICOS);
@@ -47,8 +46,10 @@ export async function plan(start: Where, goal: Where): Promise<void> {
   emit("plan");
   state.plan.roundTripMs = performance.now() - t0;
   render();
+  // The NOMAD and SICS texts once the path is drawn, so that the NICOS plan (the one
+  // drawn) is not planned beside them.
   try {
-    const others = await rest;
+    const others = await Promise.all(FORMATS.slice(1).map(([, f]) => req(f)));
     others.forEach((o, k) => {
       if (state.plan?.response === r) state.plan.exports[FORMATS[k + 1][0]] = o.exportText;
     });
