@@ -7,7 +7,7 @@ use std::sync::Arc;
 use criterion::{criterion_group, criterion_main, Criterion};
 use tasguard::collision::StateChecker;
 use tasguard::model::{Axis, Instrument};
-use tasguard::planner::{plan, PlanRequest, PlannerMap};
+use tasguard::planner::{off_plane_axis, plan, plan_with, ArmMaps, PlanRequest, PlannerMap};
 
 fn instruments() -> Vec<(&'static str, Arc<Instrument>)> {
     let mut v = vec![(
@@ -87,5 +87,46 @@ fn plan_query(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, map_build, plan_query);
+/// The detour pair with the off-plane arm (a6 for fixed kf) 5° lower at the goal, as after a
+/// change of kf, on the 0.5° map: the goal's map built inside the query (`off_plane_new_map`)
+/// or found in the cache (`off_plane_cached`).
+fn off_plane(c: &mut Criterion) {
+    for (name, inst) in instruments() {
+        let checker = StateChecker::new(inst.clone());
+        let map = PlannerMap::build(&checker, 0.5, 0.5).unwrap();
+        let o = off_plane_axis(&map);
+        let spec = map.spec().clone();
+        let mut other = spec.clone();
+        other.base.set(o, spec.base.get(o) - 5.0);
+        let (start, goal) = if name == "default" {
+            (spec.pose_at(-90.0, 90.0), other.pose_at(60.0, 60.0))
+        } else {
+            (spec.pose_at(-90.0, 90.0), other.pose_at(90.0, 90.0))
+        };
+        let req = PlanRequest::new(start, goal);
+        let out = plan(&checker, &map, &req);
+        eprintln!(
+            "{name} off-plane: {} ({:?} waypoints)",
+            out.reason(),
+            out.found().map(|p| p.waypoints.len())
+        );
+        c.bench_function(&format!("plan_query/{name}/off_plane_new_map"), |b| {
+            b.iter(|| {
+                black_box(plan_with(
+                    &checker,
+                    &map,
+                    &ArmMaps::new(4),
+                    0,
+                    black_box(&req),
+                ))
+            })
+        });
+        let cache = ArmMaps::new(4);
+        c.bench_function(&format!("plan_query/{name}/off_plane_cached"), |b| {
+            b.iter(|| black_box(plan_with(&checker, &map, &cache, 0, black_box(&req))))
+        });
+    }
+}
+
+criterion_group!(benches, map_build, plan_query, off_plane);
 criterion_main!(benches);

@@ -13,7 +13,7 @@ use rayon::prelude::*;
 use super::{EngineError, Guard, MapSnapshot, RebuildState, Snapshot};
 use crate::collision::{check_batch, check_motion, DriveCommand, MotionError, MotionMode, Verdict};
 use crate::model::Pose;
-use crate::planner::{plan, PlanOutcome, PlanRequest};
+use crate::planner::{map_at, off_plane_axis, plan_with, PlanOutcome, PlanRequest};
 
 /// What an answer was computed against: the obstacle set always, the road map when one was
 /// used.
@@ -71,9 +71,37 @@ impl MappedSnapshot {
         Versions::with_newest_map(&self.snapshot)
     }
 
-    /// Plans on this map against this snapshot's (newest) obstacles.
+    /// Plans on this map against this snapshot's (newest) obstacles. Maps at other values
+    /// of the off-plane arm are built when first needed and kept with the map.
     pub fn plan(&self, req: &PlanRequest) -> PlanOutcome {
-        plan(&self.snapshot.checker, &self.map.map, req)
+        let s = &self.snapshot;
+        plan_with(
+            &s.checker,
+            &self.map.map,
+            &self.map.arm_maps,
+            s.obstacles_version,
+            req,
+        )
+    }
+
+    /// Builds (or finds) the maps at the off-plane arm values of `poses` one after the other,
+    /// up to the cache's size, so that parallel plans find them instead of each building.
+    fn warm_arm_maps(&self, poses: impl IntoIterator<Item = Pose>) {
+        let o = off_plane_axis(&self.map.map);
+        let mut values: Vec<f64> = poses.into_iter().map(|q| q.get(o)).collect();
+        values.sort_by(f64::total_cmp);
+        values.dedup();
+        let s = &self.snapshot;
+        for v in values.into_iter().take(crate::planner::ARM_MAP_CAPACITY) {
+            // A failed build is reported by the plan that needs the map.
+            let _ = map_at(
+                &s.checker,
+                &self.map.map,
+                &self.map.arm_maps,
+                s.obstacles_version,
+                v,
+            );
+        }
     }
 
     /// True when the map was built from older obstacles than the snapshot's.
@@ -173,6 +201,9 @@ impl Guard {
             Some(m) => m.snapshot.clone(),
             None => self.snapshot(),
         };
+        if let Some(m) = &mapped {
+            m.warm_arm_maps(targets.iter().copied().chain([current]));
+        }
         let inst = &s.instrument;
         let (x, y) = inst.params.kinematics.fixed.plane_axes();
         let evaluations = targets

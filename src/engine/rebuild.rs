@@ -17,7 +17,7 @@ use tokio::sync::broadcast;
 
 use super::snapshot::{MapSnapshot, Snapshot};
 use super::{Event, RebuildState, MAX_DEBOUNCE_FACTOR};
-use crate::planner::PlannerMap;
+use crate::planner::{ArmMaps, PlannerMap, ARM_MAP_CAPACITY};
 
 /// A failure the next build is told to have (tests of the failure path).
 #[doc(hidden)]
@@ -252,6 +252,7 @@ pub(crate) fn run(shared: Arc<Shared>, pool: rayon::ThreadPool) {
             etag: snap.etag.clone(),
             built_at: SystemTime::now(),
             build_time_s,
+            arm_maps: ArmMaps::new(ARM_MAP_CAPACITY),
         });
         shared.current.rcu(|cur| {
             let mut next = Snapshot::clone(cur);

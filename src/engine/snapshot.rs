@@ -8,7 +8,7 @@ use sha2::{Digest, Sha256};
 use crate::collision::StateChecker;
 use crate::model::params::BodyParams;
 use crate::model::{Instrument, InstrumentParams, ModelError};
-use crate::planner::PlannerMap;
+use crate::planner::{ArmMaps, PlannerMap};
 
 /// A finished road map and where it came from.
 pub struct MapSnapshot {
@@ -21,6 +21,9 @@ pub struct MapSnapshot {
     pub built_at: SystemTime,
     /// Wall time of the build, seconds.
     pub build_time_s: f64,
+    /// Maps of the same plane at other values of the off-plane arm (a6 for fixed kf, a2 for
+    /// fixed ki), built on demand by plan requests that need them; a bounded cache.
+    pub arm_maps: ArmMaps,
 }
 
 impl std::fmt::Debug for MapSnapshot {
@@ -30,6 +33,7 @@ impl std::fmt::Debug for MapSnapshot {
             .field("obstacles_version", &self.obstacles_version)
             .field("etag", &self.etag)
             .field("build_time_s", &self.build_time_s)
+            .field("arm_maps", &self.arm_maps.len())
             .finish_non_exhaustive()
     }
 }

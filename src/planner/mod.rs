@@ -1,14 +1,17 @@
 //! Safe paths between two poses: a direct move when the sweep check allows it, else along the
 //! road map (retract start and goal onto it, A*, shortcut), and every returned segment
 //! verified with the exact sweep check in the requested motor mode against the checker's
-//! (current) obstacles. No unverified path is ever returned.
+//! (current) obstacles. No unverified path is ever returned. Start and goal may differ in
+//! the arm outside the plane (a6 for fixed kf, a2 for fixed ki): `arm` chooses where it moves.
 
 use std::sync::Arc;
 use std::time::Instant;
 
+mod arm;
 mod corridor;
 mod route;
 
+pub use arm::{map_at, off_plane_axis, ArmMaps, MapRef, ARM_MAP_CAPACITY};
 pub use corridor::Corridor;
 
 use crate::collision::{check_motion, MotionMode, PlaneTrace, StateChecker, Trajectory, Verdict};
@@ -42,8 +45,13 @@ impl PlannerMap {
         dx_deg: f64,
         dy_deg: f64,
     ) -> Result<PlannerMap, RoadmapError> {
+        let spec = PlaneSpec::for_instrument(checker.instrument(), dx_deg, dy_deg);
+        PlannerMap::build_spec(checker, spec)
+    }
+
+    /// Samples the plane `spec` and builds the road map.
+    pub fn build_spec(checker: &StateChecker, spec: PlaneSpec) -> Result<PlannerMap, RoadmapError> {
         let inst = checker.instrument();
-        let spec = PlaneSpec::for_instrument(inst, dx_deg, dy_deg);
         let t = Instant::now();
         let grid = Grid::compute(checker, spec);
         let grid_time_s = t.elapsed().as_secs_f64();
@@ -233,8 +241,21 @@ fn blocked(checker: &StateChecker, q: &Pose) -> Option<String> {
 }
 
 /// Plans a path. The checker must carry the obstacles the answer is for; the map may be older
-/// (every segment is re-verified).
+/// (every segment is re-verified). Maps at other values of the off-plane arm are built for
+/// this call only; the daemon keeps them with its map ([`plan_with`]).
 pub fn plan(checker: &StateChecker, map: &PlannerMap, req: &PlanRequest) -> PlanOutcome {
+    plan_with(checker, map, &ArmMaps::new(2), 0, req)
+}
+
+/// [`plan`] with a cache of maps at other values of the off-plane arm; `tag` names the
+/// obstacles the checker carries (cached maps are kept per tag).
+pub fn plan_with(
+    checker: &StateChecker,
+    map: &PlannerMap,
+    arm_maps: &ArmMaps,
+    tag: u64,
+    req: &PlanRequest,
+) -> PlanOutcome {
     for (which, q) in [("start", &req.start), ("goal", &req.goal)] {
         if let Some(o) = limits(checker, which, q) {
             return o;
@@ -253,6 +274,19 @@ pub fn plan(checker: &StateChecker, map: &PlannerMap, req: &PlanRequest) -> Plan
     if let Some(r) = blocked(checker, &req.goal) {
         return PlanOutcome::GoalBlocked(format!("goal {r}"));
     }
+    // The plane map at the start's value of the off-plane arm; the arm moves on the way if
+    // the goal's differs.
+    match arm::maps_for(checker, map, arm_maps, tag, req) {
+        Err(reason) => PlanOutcome::NoPath(reason),
+        Ok((ms, None)) => plan_plane(checker, &ms, req),
+        Ok((ms, Some(mg))) => arm::plan(checker, &ms, &mg, req),
+    }
+}
+
+/// Plans start -> goal in one plane map (the off-plane arm at the map's value; start and goal
+/// checked by [`plan_with`]).
+fn plan_plane(checker: &StateChecker, map: &PlannerMap, req: &PlanRequest) -> PlanOutcome {
+    let cor = Corridor::new(checker, map, req);
     let ctx = Ctx { checker, cor };
     let cor = &ctx.cor;
     let required = checker.instrument().params.cspace.min_clearance_deg;

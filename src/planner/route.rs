@@ -16,7 +16,9 @@
 //! travel time (ramps included, so every stop costs) plus [`STOP_PENALTY_S`] per waypoint plus
 //! the cruise time of the rest of the road-map path wins. When a road-map edge cannot be followed within its corridor (a trace
 //! tangent to a wall), the edge is taken as it is; the reported clearance, measured on the
-//! trace, then says so.
+//! trace, then says so. Where the corridor left is too narrow to tell free from forbidden
+//! (an end point on the boundary, a road map hugging a wall: m(i, j) below 0.1 cell), the
+//! route follows the road-map path point by point there instead of shortcutting.
 
 use super::corridor::Corridor;
 use super::Strategy;
@@ -71,7 +73,11 @@ pub fn shorten(cor: &Corridor<'_>, pts: &[[f64; 2]], chord: &[f64], need: Need) 
             mins.push(m);
         }
         let need_to = |j: usize| need.of(mins[j - i - 1]);
-        let a = farthest(i, n, |j| cor.keeps(pts[i], pts[j], need_to(j)));
+        // A corridor narrower than 2 tol cannot tell free from forbidden (the clearance is
+        // unsigned, decided to within tol): such a step takes the next point only (a road-map
+        // edge, or a retraction the sweep check verified), never a shortcut.
+        let usable = |j: usize| j == i + 1 || need_to(j) >= 2.0 * cor.tol_deg;
+        let a = farthest(i, n, |j| usable(j) && cor.keeps(pts[i], pts[j], need_to(j)));
         let floor = a.unwrap_or(i);
         let cost = |w: &[[f64; 2]], j: usize| {
             let mut t = rest[j] + STOP_PENALTY_S * w.len() as f64;
@@ -82,7 +88,7 @@ pub fn shorten(cor: &Corridor<'_>, pts: &[[f64; 2]], chord: &[f64], need: Need) 
             }
             t
         };
-        let chord_ok = |j: usize| cor.chord_keeps(pts[i], pts[j], need_to(j));
+        let chord_ok = |j: usize| usable(j) && cor.chord_keeps(pts[i], pts[j], need_to(j));
         let b = farthest(floor, n, chord_ok)
             .into_iter()
             .flat_map(|jc| {

@@ -22,6 +22,7 @@ mod motion_oracle;
 mod motion_scenarios;
 mod ops_e2e;
 mod planner;
+mod planner_arm;
 mod planner_trace;
 mod roadmap;
 mod server_e2e;
