@@ -10,7 +10,11 @@ pub mod truth;
 use std::sync::Arc;
 
 use tasguard::collision::StateChecker;
-use tasguard::instrument_file::instrument_from_toml;
+use tasguard::engine::{Guard, GuardSettings};
+use tasguard::instrument_file::{
+    instrument_from_toml, parse_instrument_toml, DEFAULT_INSTRUMENT_TOML,
+};
+use tasguard::model::params::InstrumentParams;
 use tasguard::model::Instrument;
 
 pub const BASE: &str = r#"
@@ -88,4 +92,18 @@ pub fn free_port() -> u16 {
         .local_addr()
         .unwrap()
         .port()
+}
+
+/// The embedded default instrument at 2° cells, so that daemon tests build their map quickly
+/// in debug builds.
+pub fn coarse_default() -> InstrumentParams {
+    let mut params = parse_instrument_toml(DEFAULT_INSTRUMENT_TOML, "default").unwrap();
+    params.cspace.resolution_deg = 2.0;
+    params
+}
+
+/// A guard on `params` with its data (store, audit log) in `dir`, its map at their resolution.
+pub fn open_guard(dir: &std::path::Path, params: InstrumentParams) -> Arc<Guard> {
+    let settings = GuardSettings::new(dir).with_resolution_of(&params);
+    Arc::new(Guard::open(params, settings).unwrap())
 }

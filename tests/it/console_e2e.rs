@@ -3,12 +3,11 @@
 //! 127.0.0.1:0.
 
 use std::net::SocketAddr;
-use std::sync::Arc;
 use std::time::Duration;
 
 use tasguard::api::auth::Auth;
 use tasguard::api::pb::{self, guard_service_client::GuardServiceClient};
-use tasguard::engine::{Guard, GuardSettings};
+
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tonic::{Code, Request};
 
@@ -23,14 +22,7 @@ pub struct Daemon {
 /// The default instrument at 2° cells (quick in debug builds), with a token.
 pub async fn start() -> Daemon {
     let dir = tempfile::tempdir().unwrap();
-    let mut params = tasguard::instrument_file::parse_instrument_toml(
-        tasguard::instrument_file::DEFAULT_INSTRUMENT_TOML,
-        "default",
-    )
-    .unwrap();
-    params.cspace.resolution_deg = 2.0;
-    let settings = GuardSettings::new(dir.path()).with_resolution_of(&params);
-    let guard = Arc::new(Guard::open(params, settings).unwrap());
+    let guard = crate::common::open_guard(dir.path(), crate::common::coarse_default());
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();
     let (tx, rx) = tokio::sync::oneshot::channel::<()>();

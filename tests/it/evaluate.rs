@@ -10,12 +10,9 @@
 //!   fixed ki: a4 -90 -> -84, a6 90 -> 98   length hypot(6, 8) = 10°   (was 6°)
 //! ```
 
-use std::sync::Arc;
-
 use tasguard::api::auth::Auth;
 use tasguard::api::pb::{self, guard_service_client::GuardServiceClient};
-use tasguard::engine::{Guard, GuardSettings};
-use tasguard::instrument_file::{parse_instrument_toml, DEFAULT_INSTRUMENT_TOML};
+
 use tasguard::model::params::FixedK;
 
 fn angles(a: &[(&str, f64)]) -> pb::Angles {
@@ -41,11 +38,9 @@ fn position(a: pb::Angles) -> pb::Position {
 /// instrument holds `fixed`.
 async fn lengths(fixed: FixedK, target: pb::Angles) -> (f64, f64, f64) {
     let dir = tempfile::tempdir().unwrap();
-    let mut params = parse_instrument_toml(DEFAULT_INSTRUMENT_TOML, "default").unwrap();
+    let mut params = crate::common::coarse_default();
     params.kinematics.fixed = fixed;
-    params.cspace.resolution_deg = 2.0;
-    let settings = GuardSettings::new(dir.path()).with_resolution_of(&params);
-    let guard = Arc::new(Guard::open(params, settings).unwrap());
+    let guard = crate::common::open_guard(dir.path(), params);
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();

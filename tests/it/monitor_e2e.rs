@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use tasguard::api::auth::Auth;
 use tasguard::api::pb::{self, guard_service_client::GuardServiceClient};
-use tasguard::engine::{Guard, GuardSettings};
+use tasguard::engine::Guard;
 use tokio::sync::mpsc;
 use tokio_stream::wrappers::ReceiverStream;
 use tokio_stream::StreamExt;
@@ -22,14 +22,7 @@ struct Daemon {
 
 async fn start() -> Daemon {
     let dir = tempfile::tempdir().unwrap();
-    let mut params = tasguard::instrument_file::parse_instrument_toml(
-        tasguard::instrument_file::DEFAULT_INSTRUMENT_TOML,
-        "default",
-    )
-    .unwrap();
-    params.cspace.resolution_deg = 2.0;
-    let settings = GuardSettings::new(dir.path()).with_resolution_of(&params);
-    let guard = Arc::new(Guard::open(params, settings).unwrap());
+    let guard = crate::common::open_guard(dir.path(), crate::common::coarse_default());
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();
     let (tx, rx) = tokio::sync::oneshot::channel::<()>();
