@@ -13,6 +13,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     tonic_prost_build::configure()
         .build_server(true)
         .build_client(true)
+        // Malformed messages are INVALID_ARGUMENT (src/api/codec.rs), not prost's INTERNAL.
+        .codec_path("crate::api::codec::GuardCodec")
         .compile_fds(fds)?;
     Ok(())
 }

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use tasguard::collision::StateChecker;
+use tasguard::collision::{Budget, StateChecker};
 use tasguard::model::{Axis, Instrument};
 use tasguard::planner::{off_plane_axis, plan, plan_with, ArmMaps, PlanRequest, PlannerMap};
 
@@ -118,12 +118,22 @@ fn off_plane(c: &mut Criterion) {
                     &ArmMaps::new(4),
                     0,
                     black_box(&req),
+                    &Budget::default(),
                 ))
             })
         });
         let cache = ArmMaps::new(4);
         c.bench_function(&format!("plan_query/{name}/off_plane_cached"), |b| {
-            b.iter(|| black_box(plan_with(&checker, &map, &cache, 0, black_box(&req))))
+            b.iter(|| {
+                black_box(plan_with(
+                    &checker,
+                    &map,
+                    &cache,
+                    0,
+                    black_box(&req),
+                    &Budget::default(),
+                ))
+            })
         });
     }
 }

@@ -46,7 +46,12 @@ impl Auth {
         let header = req.metadata().get("authorization").ok_or_else(|| {
             Status::unauthenticated("this call needs 'authorization: Bearer <token>'")
         })?;
-        let given = header.as_bytes().strip_prefix(b"Bearer ").unwrap_or(b"");
+        // The scheme is case-insensitive (RFC 7235); the token is not.
+        let h = header.as_bytes();
+        let given = match h.split_at_checked(7) {
+            Some((scheme, rest)) if scheme.eq_ignore_ascii_case(b"bearer ") => rest,
+            _ => b"",
+        };
         if constant_time_eq(given, token) {
             Ok(format!("token holder {peer}"))
         } else {
@@ -76,6 +81,14 @@ mod tests {
         r.metadata_mut()
             .insert("authorization", "Bearer s3cret".parse().unwrap());
         assert!(a.check(&r).is_ok());
+        for scheme in ["bearer", "BEARER", "bEaReR"] {
+            r.metadata_mut()
+                .insert("authorization", format!("{scheme} s3cret").parse().unwrap());
+            assert!(a.check(&r).is_ok(), "{scheme}");
+        }
+        r.metadata_mut()
+            .insert("authorization", "Basic s3cret".parse().unwrap());
+        assert!(a.check(&r).is_err());
         assert!(!format!("{a:?}").contains("s3cret"));
         assert!(Auth::new(None).check(&Request::new(())).is_ok());
     }

@@ -29,6 +29,22 @@ pub fn partial(a: Option<&pb::Angles>, field: &str) -> Result<PartialPose, Statu
     Ok(p)
 }
 
+/// `prefix.key`, or `key` at the top level (no leading dot).
+pub fn join(prefix: &str, key: &str) -> String {
+    if prefix.is_empty() {
+        key.to_string()
+    } else {
+        format!("{prefix}.{key}")
+    }
+}
+
+/// Angles as sent, unchecked (speed overrides: the core checks their range).
+pub fn raw(a: Option<&pb::Angles>) -> [Option<f64>; 6] {
+    a.map_or([None; 6], |a| {
+        [a.a1_deg, a.a2_deg, a.a3_deg, a.a4_deg, a.a5_deg, a.a6_deg]
+    })
+}
+
 pub fn angles(q: &Pose) -> pb::Angles {
     pb::Angles {
         a1_deg: Some(q.get(Axis::A1)),
@@ -40,21 +56,38 @@ pub fn angles(q: &Pose) -> pb::Angles {
     }
 }
 
+fn outside(inst: &Instrument, a: Axis, v: f64, field: &str) -> Status {
+    let (lo, hi) = inst.axis(a).range();
+    out_of_range(
+        &format!("{field}.{a}_deg"),
+        format!("{v} deg is outside the limits [{lo}, {hi}] deg"),
+    )
+}
+
 /// A full pose within limits (OUT_OF_RANGE naming `field.aN_deg` otherwise).
 pub fn limited(inst: &Instrument, q: Pose, field: &str) -> Result<Pose, Status> {
     match inst.limit_violation(&q) {
         None => Ok(q),
-        Some((a, v)) => {
-            let s = inst.axis(a);
-            Err(out_of_range(
-                &format!("{field}.{a}_deg"),
-                format!(
-                    "{v} deg is outside the limits [{}, {}] deg",
-                    s.lower_deg, s.upper_deg
-                ),
-            ))
+        Some((a, v)) => Err(outside(inst, a, v, field)),
+    }
+}
+
+/// `given` completed from `base` (crystal angles follow their arms), within limits. The
+/// angles the caller sent are checked first, so an error names one of them rather than a
+/// crystal angle derived from it.
+pub fn completed(
+    inst: &Instrument,
+    base: &Pose,
+    given: &PartialPose,
+    field: &str,
+) -> Result<Pose, Status> {
+    for a in given.axes() {
+        let v = given.get(a).unwrap_or(0.0);
+        if !inst.axis(a).within_limits(v) {
+            return Err(outside(inst, a, v, field));
         }
     }
+    limited(inst, inst.complete_from(base, given), field)
 }
 
 pub fn mode(
@@ -73,7 +106,7 @@ pub fn mode(
             for (i, name) in order.iter().enumerate() {
                 let a = inst.lookup_axis(name).ok_or_else(|| {
                     invalid(
-                        &format!("{field}.order[{i}]"),
+                        &join(field, &format!("order[{i}]")),
                         format!("unknown axis '{name}'"),
                     )
                 })?;
@@ -82,24 +115,10 @@ pub fn mode(
             Ok(MotionMode::Sequential(axes))
         }
         Err(_) => Err(invalid(
-            &format!("{field}.mode"),
+            &join(field, "mode"),
             format!("unknown motion mode {m}"),
         )),
     }
-}
-
-fn speeds(a: Option<&pb::Angles>, field: &str) -> Result<[Option<f64>; 6], Status> {
-    let p = partial(a, field)?;
-    for ax in p.axes() {
-        let v = p.get(ax).unwrap_or(0.0);
-        if v <= 0.0 {
-            return Err(invalid(
-                &format!("{field}.{ax}_deg"),
-                format!("speed must be > 0 (deg/s), got {v}"),
-            ));
-        }
-    }
-    Ok(p.0)
 }
 
 /// A drive command (start completed from the current pose; limits checked).
@@ -109,19 +128,14 @@ pub fn drive(
     field: &str,
 ) -> Result<DriveCommand, Status> {
     let c = c.ok_or_else(|| invalid(field, "missing"))?;
-    let start = limited(
-        inst,
-        inst.complete_pose(&partial(c.start.as_ref(), &format!("{field}.start"))?),
-        &format!("{field}.start"),
-    )?;
-    let target = partial(c.target.as_ref(), &format!("{field}.target"))?;
-    limited(inst, target.apply_to(&start), &format!("{field}.target"))?;
+    let (fs, ft) = (join(field, "start"), join(field, "target"));
+    let start = completed(inst, &inst.current, &partial(c.start.as_ref(), &fs)?, &fs)?;
+    let target = partial(c.target.as_ref(), &ft)?;
+    completed(inst, &start, &target, &ft)?;
     let mut cmd = DriveCommand::new(start, target);
     cmd.mode = mode(inst, c.mode, &c.order, field)?;
-    cmd.speeds = speeds(
-        c.speeds_deg_per_s.as_ref(),
-        &format!("{field}.speeds_deg_per_s"),
-    )?;
+    // Ranges are the core's to check (check_motion names `speeds.aN`).
+    cmd.speeds = raw(c.speeds_deg_per_s.as_ref());
     cmd.use_acceleration = !c.ignore_acceleration;
     Ok(cmd)
 }
@@ -132,6 +146,7 @@ pub fn pb_outcome(o: Outcome) -> pb::Outcome {
         Outcome::Safe => pb::Outcome::Safe,
         Outcome::Contact => pb::Outcome::Contact,
         Outcome::StartInCollision => pb::Outcome::StartInCollision,
+        Outcome::Undecided => pb::Outcome::Undecided,
     }
 }
 
@@ -141,6 +156,7 @@ pub fn outcome_of(o: i32) -> Option<Outcome> {
         Ok(pb::Outcome::Safe) => Some(Outcome::Safe),
         Ok(pb::Outcome::Contact) => Some(Outcome::Contact),
         Ok(pb::Outcome::StartInCollision) => Some(Outcome::StartInCollision),
+        Ok(pb::Outcome::Undecided) => Some(Outcome::Undecided),
         Ok(pb::Outcome::Unspecified) | Err(_) => None,
     }
 }
@@ -192,7 +208,8 @@ pub fn position(
     let q = match p.and_then(|p| p.kind.as_ref()) {
         None => *base,
         Some(pb::position::Kind::Angles(a)) => {
-            inst.complete_from(base, &partial(Some(a), &format!("{field}.angles"))?)
+            let f = join(field, "angles");
+            return completed(inst, base, &partial(Some(a), &f)?, &f);
         }
         Some(pb::position::Kind::Hkle(h)) => {
             let kin = kinematics(inst)?;

@@ -9,7 +9,9 @@ pub mod pb {
 /// Encoded file descriptor set, for gRPC reflection.
 pub const FILE_DESCRIPTOR_SET: &[u8] = tonic::include_file_descriptor_set!("tasguard_descriptor");
 
+pub mod admission;
 pub mod auth;
+pub mod codec;
 pub mod convert;
 pub mod monitor;
 pub mod scene;

@@ -7,12 +7,13 @@ use std::time::Duration;
 use tokio_stream::{Stream, StreamExt};
 use tonic::{Request, Response, Status};
 
+use super::admission::{deadline_of, Gates};
 use super::auth::Auth;
 use super::convert::{self, angles, partial, versions};
 use super::pb::{self, guard_service_server::GuardService};
 use super::status::{engine, invalid, motion};
-use crate::collision::DriveCommand;
-use crate::engine::{Event, Guard, ObstacleOp, RebuildState, UpdateRequest, Versions};
+use crate::collision::{Budget, CancelOnDrop, DriveCommand, Outcome};
+use crate::engine::{Event, Guard, ObstacleOp, RebuildState, UpdateRequest, Versions, WorkPool};
 use crate::export::ExportFormat;
 use crate::model::Instrument;
 use crate::planner::{PlanOutcome, PlanRequest, Strategy};
@@ -24,32 +25,60 @@ pub struct Service {
     pub(crate) guard: Arc<Guard>,
     pub(crate) auth: Auth,
     pub(crate) metrics: Arc<dyn super::Recorder>,
+    /// Where heavy work runs, and the slots that bound it.
+    pub(crate) pool: Arc<WorkPool>,
+    pub(crate) gates: Arc<Gates>,
 }
 
+/// Steps a `ValidateMove` may take inline on an async worker (well under a millisecond);
+/// a check that needs more moves to the work pool with the full budget.
+pub const INLINE_STEPS: u64 = 2_000;
+/// Commands converted, checked and encoded together in a `ValidateMoves` call.
+const CHUNK: usize = 256;
+
 impl Service {
-    pub fn new(guard: Arc<Guard>, auth: Auth, metrics: Arc<dyn super::Recorder>) -> Service {
+    pub fn new(
+        guard: Arc<Guard>,
+        auth: Auth,
+        metrics: Arc<dyn super::Recorder>,
+        pool: Arc<WorkPool>,
+        gates: Arc<Gates>,
+    ) -> Service {
         Service {
             guard,
             auth,
             metrics,
+            pool,
+            gates,
         }
     }
-}
 
-/// The plan outcome as the wire reports it (out of limits is answered as no path).
-fn plan_label(out: &PlanOutcome) -> &'static str {
-    match out {
-        PlanOutcome::OutOfLimits { .. } => "no_path",
-        o => o.name(),
+    /// Runs `f` on the work pool with a budget for this call: its gRPC deadline (at most
+    /// [`crate::engine::work::MAX_WORK`]), cancelled when the call is dropped (client gone,
+    /// deadline passed) or the daemon stops.
+    async fn work<T: Send + 'static>(
+        &self,
+        deadline: Option<std::time::Instant>,
+        f: impl FnOnce(&Budget) -> Result<T, Status> + Send + 'static,
+    ) -> Result<T, Status> {
+        let flag = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let _cancel = CancelOnDrop(flag.clone());
+        let budget = self.pool.budget(deadline, flag);
+        self.pool
+            .run(move || f(&budget))
+            .await
+            .map_err(|e| super::status::internal(&e))?
     }
 }
 
+/// Short blocking reads of the console's calls (a file, a wait for the map) on tokio's
+/// blocking pool; CPU-heavy work goes to the work pool ([`Service::work`]) instead.
 async fn blocking<T: Send + 'static>(
     f: impl FnOnce() -> Result<T, Status> + Send + 'static,
 ) -> Result<T, Status> {
     tokio::task::spawn_blocking(f)
         .await
-        .map_err(|e| Status::internal(format!("worker failed: {e}")))?
+        .map_err(|e| super::status::internal(&format!("worker failed: {e}")))?
 }
 
 pub fn status_of(guard: &Guard) -> pb::GetStatusResponse {
@@ -90,8 +119,8 @@ fn plan_request(
         }
     };
     req.mode = convert::mode(inst, r.mode, &r.order, "")?;
-    let sp = partial(r.speeds_deg_per_s.as_ref(), "speeds_deg_per_s")?;
-    req.speeds = sp.0;
+    // Ranges are the core's to check (the planner names `speeds.aN`).
+    req.speeds = convert::raw(r.speeds_deg_per_s.as_ref());
     let fmt = match pb::ExportFormat::try_from(r.export_format) {
         Ok(pb::ExportFormat::Unspecified) => None,
         Ok(pb::ExportFormat::Nicos) => Some(ExportFormat::Nicos),
@@ -120,7 +149,8 @@ fn plan_response(
             PlanOutcome::Found(_) => pb::PlanOutcome::Found,
             PlanOutcome::StartBlocked(_) => pb::PlanOutcome::StartBlocked,
             PlanOutcome::GoalBlocked(_) => pb::PlanOutcome::GoalBlocked,
-            PlanOutcome::NoPath(_) | PlanOutcome::OutOfLimits { .. } => pb::PlanOutcome::NoPath,
+            PlanOutcome::NoPath(_) | PlanOutcome::Invalid(_) => pb::PlanOutcome::NoPath,
+            PlanOutcome::Undecided(_) => pb::PlanOutcome::Undecided,
         } as i32,
         reason: out.reason(),
         waypoints: p
@@ -182,10 +212,22 @@ impl GuardService for Service {
     ) -> Result<Response<pb::ValidateMoveResponse>, Status> {
         let inst = self.guard.snapshot().instrument.clone();
         let cmd = convert::drive(&inst, req.get_ref().command.as_ref(), "command")?;
-        let (v, ver) = self
+        // Inline when short (the common move keeps its latency), on the pool when not.
+        let inline = Budget::new(INLINE_STEPS, INLINE_STEPS);
+        let (mut v, mut ver) = self
             .guard
-            .validate(&cmd)
+            .validate(&cmd, &inline)
             .map_err(|e| motion("command.", &e))?;
+        if v.outcome == Outcome::Undecided {
+            let deadline = deadline_of(req.metadata().as_ref());
+            let _slot = self.gates.heavy(deadline).await?;
+            let guard = self.guard.clone();
+            (v, ver) = self
+                .work(deadline, move |b| {
+                    guard.validate(&cmd, b).map_err(|e| motion("command.", &e))
+                })
+                .await?;
+        }
         self.metrics.verdict(v.outcome.name());
         Ok(Response::new(pb::ValidateMoveResponse {
             verdict: Some(convert::verdict(&v)),
@@ -198,34 +240,44 @@ impl GuardService for Service {
         req: Request<pb::ValidateMovesRequest>,
     ) -> Result<Response<pb::ValidateMovesResponse>, Status> {
         let inst = self.guard.snapshot().instrument.clone();
+        let deadline = deadline_of(req.metadata().as_ref());
         let r = req.into_inner();
-        if r.commands.len() > 10_000 {
-            return Err(invalid("commands", "at most 10000 commands per call"));
+        let max = crate::engine::BATCH;
+        if r.commands.len() > max {
+            return Err(invalid(
+                "commands",
+                format!("at most {max} commands per call, got {}", r.commands.len()),
+            ));
         }
-        let cmds: Vec<DriveCommand> = r
-            .commands
-            .iter()
-            .enumerate()
-            .map(|(i, c)| convert::drive(&inst, Some(c), &format!("commands[{i}]")))
-            .collect::<Result<_, _>>()?;
         let guard = self.guard.clone();
         let metrics = self.metrics.clone();
-        let (verdicts, ver) = blocking(move || {
-            let (results, ver) = guard.validate_batch(&cmds);
-            let verdicts = results
-                .into_iter()
-                .enumerate()
-                .map(|(i, v)| {
-                    v.map(|v| {
+        // In chunks: converted, checked and encoded a few hundred at a time, so the core's
+        // commands and verdicts never exist for the whole batch at once.
+        let (verdicts, ver) = self
+            .work(deadline, move |budget| {
+                let mut out = Vec::with_capacity(r.commands.len());
+                let mut ver = None;
+                for (c, chunk) in r.commands.chunks(CHUNK).enumerate() {
+                    let at = c * CHUNK;
+                    let cmds: Vec<DriveCommand> = chunk
+                        .iter()
+                        .enumerate()
+                        .map(|(i, c)| {
+                            convert::drive(&inst, Some(c), &format!("commands[{}]", at + i))
+                        })
+                        .collect::<Result<_, _>>()?;
+                    let (results, v) = guard.validate_batch(&cmds, budget);
+                    ver.get_or_insert(v);
+                    for (i, v) in results.into_iter().enumerate() {
+                        let v = v.map_err(|e| motion(&format!("commands[{}].", at + i), &e))?;
                         metrics.verdict(v.outcome.name());
-                        convert::verdict(&v)
-                    })
-                    .map_err(|e| motion(&format!("commands[{i}]."), &e))
-                })
-                .collect::<Result<Vec<_>, _>>()?;
-            Ok((verdicts, ver))
-        })
-        .await?;
+                        out.push(convert::verdict(&v));
+                    }
+                }
+                let ver = ver.unwrap_or_else(|| Versions::of(&guard.snapshot()));
+                Ok((out, ver))
+            })
+            .await?;
         Ok(Response::new(pb::ValidateMovesResponse {
             verdicts,
             versions: Some(versions(&ver)),
@@ -237,16 +289,21 @@ impl GuardService for Service {
         req: Request<pb::PlanPathRequest>,
     ) -> Result<Response<pb::PlanPathResponse>, Status> {
         let guard = self.guard.clone();
+        let deadline = deadline_of(req.metadata().as_ref());
         let r = req.into_inner();
         let metrics = self.metrics.clone();
-        let resp = blocking(move || {
-            let inst = guard.snapshot().instrument.clone();
-            let (req, fmt) = plan_request(&inst, &r)?;
-            let (out, ver) = guard.plan(&req, MAP_WAIT).map_err(engine)?;
-            metrics.plan(plan_label(&out));
-            Ok(plan_response(&inst, &out, fmt, &ver))
-        })
-        .await?;
+        let resp = self
+            .work(deadline, move |budget| {
+                let inst = guard.snapshot().instrument.clone();
+                let (req, fmt) = plan_request(&inst, &r)?;
+                let (out, ver) = guard.plan(&req, MAP_WAIT, budget).map_err(engine)?;
+                if let PlanOutcome::Invalid(e) = &out {
+                    return Err(motion("", e));
+                }
+                metrics.plan(out.name());
+                Ok(plan_response(&inst, &out, fmt, &ver))
+            })
+            .await?;
         Ok(Response::new(resp))
     }
 
@@ -254,62 +311,71 @@ impl GuardService for Service {
         &self,
         req: Request<pb::EvaluateTargetsRequest>,
     ) -> Result<Response<pb::EvaluateTargetsResponse>, Status> {
+        let deadline = deadline_of(req.metadata().as_ref());
         let r = req.into_inner();
-        if r.targets.len() > 10_000 {
-            return Err(invalid("targets", "at most 10000 targets per call"));
+        let max = crate::engine::BATCH;
+        if r.targets.len() > max {
+            return Err(invalid(
+                "targets",
+                format!("at most {max} targets per call, got {}", r.targets.len()),
+            ));
         }
         let guard = self.guard.clone();
-        let resp = blocking(move || {
-            let inst = guard.snapshot().instrument.clone();
-            let current = convert::limited(
-                &inst,
-                inst.complete_pose(&partial(r.current.as_ref(), "current")?),
-                "current",
-            )?;
-            let mode = convert::mode(&inst, r.mode, &[], "")?;
-            // Targets that do not decode are answered in place (reason), not as an RPC error.
-            let decoded: Vec<Result<_, Status>> = r
-                .targets
-                .iter()
-                .enumerate()
-                .map(|(i, t)| convert::position(&inst, &current, Some(t), &format!("targets[{i}]")))
-                .collect();
-            let poses: Vec<_> = decoded
-                .iter()
-                .filter_map(|d| d.as_ref().ok())
-                .copied()
-                .collect();
-            let (judged, ver) = guard
-                .evaluate(current, &poses, &mode, r.plan_paths, MAP_WAIT)
-                .map_err(engine)?;
-            let mut judged = judged.into_iter();
-            let evaluations = decoded
-                .iter()
-                .map(|d| match d {
-                    Err(st) => pb::TargetEvaluation {
-                        reason: st.message().to_string(),
-                        ..Default::default()
-                    },
-                    Ok(target) => {
-                        let e = judged.next().unwrap_or_default();
-                        pb::TargetEvaluation {
-                            target_angles: Some(angles(target)),
-                            safe_directly: e.safe_directly,
-                            direct_travel_time_s: e.direct_travel_time_s,
-                            reachable: e.reachable,
-                            path_travel_time_s: e.path_travel_time_s,
-                            path_length_deg: e.path_length_deg,
-                            reason: e.reason,
+        let resp = self
+            .work(deadline, move |budget| {
+                let inst = guard.snapshot().instrument.clone();
+                let current = convert::completed(
+                    &inst,
+                    &inst.current,
+                    &partial(r.current.as_ref(), "current")?,
+                    "current",
+                )?;
+                let mode = convert::mode(&inst, r.mode, &[], "")?;
+                // Targets that do not decode are answered in place (reason), not as an RPC error.
+                let decoded: Vec<Result<_, Status>> = r
+                    .targets
+                    .iter()
+                    .enumerate()
+                    .map(|(i, t)| {
+                        convert::position(&inst, &current, Some(t), &format!("targets[{i}]"))
+                    })
+                    .collect();
+                let poses: Vec<_> = decoded
+                    .iter()
+                    .filter_map(|d| d.as_ref().ok())
+                    .copied()
+                    .collect();
+                let (judged, ver) = guard
+                    .evaluate(current, &poses, &mode, r.plan_paths, MAP_WAIT, budget)
+                    .map_err(engine)?;
+                let mut judged = judged.into_iter();
+                let evaluations = decoded
+                    .iter()
+                    .map(|d| match d {
+                        Err(st) => pb::TargetEvaluation {
+                            reason: st.message().to_string(),
+                            ..Default::default()
+                        },
+                        Ok(target) => {
+                            let e = judged.next().unwrap_or_default();
+                            pb::TargetEvaluation {
+                                target_angles: Some(angles(target)),
+                                safe_directly: e.safe_directly,
+                                direct_travel_time_s: e.direct_travel_time_s,
+                                reachable: e.reachable,
+                                path_travel_time_s: e.path_travel_time_s,
+                                path_length_deg: e.path_length_deg,
+                                reason: e.reason,
+                            }
                         }
-                    }
+                    })
+                    .collect();
+                Ok(pb::EvaluateTargetsResponse {
+                    evaluations,
+                    versions: Some(versions(&ver)),
                 })
-                .collect();
-            Ok(pb::EvaluateTargetsResponse {
-                evaluations,
-                versions: Some(versions(&ver)),
             })
-        })
-        .await?;
+            .await?;
         Ok(Response::new(resp))
     }
 
@@ -401,7 +467,11 @@ impl GuardService for Service {
             probe_poses,
         };
         let guard = self.guard.clone();
-        let out = blocking(move || guard.update_obstacles(update).map_err(engine)).await?;
+        let out = self
+            .work(None, move |_| {
+                guard.update_obstacles(update).map_err(engine)
+            })
+            .await?;
         Ok(Response::new(pb::UpdateObstaclesResponse {
             applied: out.applied,
             etag_before: out.etag_before,
@@ -486,6 +556,7 @@ impl GuardService for Service {
         &self,
         req: Request<pb::RenderConfigSpaceRequest>,
     ) -> Result<Response<pb::RenderConfigSpaceResponse>, Status> {
+        let deadline = deadline_of(req.metadata().as_ref());
         let r = req.into_inner();
         let size = |v: u32, d: u32, f: &str| match v {
             0 => Ok(d),
@@ -500,31 +571,35 @@ impl GuardService for Service {
             size(r.height_px, 620, "height_px")?,
         );
         let guard = self.guard.clone();
-        let resp = blocking(move || {
-            let inst = guard.snapshot().instrument.clone();
-            let mut path = None;
-            if r.path_from.is_some() && r.path_to.is_some() {
-                let a = convert::limited(
-                    &inst,
-                    inst.complete_pose(&partial(r.path_from.as_ref(), "path_from")?),
-                    "path_from",
-                )?;
-                let b = convert::limited(
-                    &inst,
-                    inst.complete_pose(&partial(r.path_to.as_ref(), "path_to")?),
-                    "path_to",
-                )?;
-                path = Some((a, b));
-            }
-            let (png, ver) = guard
-                .render_cspace(path, (w, h), MAP_WAIT)
-                .map_err(engine)?;
-            Ok(pb::RenderConfigSpaceResponse {
-                png,
-                versions: Some(versions(&ver)),
+        let resp = self
+            .work(deadline, move |budget| {
+                let inst = guard.snapshot().instrument.clone();
+                let mut path = None;
+                if r.path_from.is_some() && r.path_to.is_some() {
+                    let base = inst.current;
+                    let a = convert::completed(
+                        &inst,
+                        &base,
+                        &partial(r.path_from.as_ref(), "path_from")?,
+                        "path_from",
+                    )?;
+                    let b = convert::completed(
+                        &inst,
+                        &base,
+                        &partial(r.path_to.as_ref(), "path_to")?,
+                        "path_to",
+                    )?;
+                    path = Some((a, b));
+                }
+                let (png, ver) = guard
+                    .render_cspace(path, (w, h), MAP_WAIT, budget)
+                    .map_err(engine)?;
+                Ok(pb::RenderConfigSpaceResponse {
+                    png,
+                    versions: Some(versions(&ver)),
+                })
             })
-        })
-        .await?;
+            .await?;
         Ok(Response::new(resp))
     }
 

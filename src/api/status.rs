@@ -26,12 +26,17 @@ pub fn out_of_range(field: &str, message: impl std::fmt::Display) -> Status {
     field_status(Code::OutOfRange, field, message)
 }
 
-/// Drive-command errors: limits are OUT_OF_RANGE, everything else INVALID_ARGUMENT.
+/// Drive-command errors: limits and ranges are OUT_OF_RANGE, everything else
+/// INVALID_ARGUMENT. The message is the core's without its field (the status names it once).
 pub fn motion(prefix: &str, e: &MotionError) -> Status {
     let field = format!("{prefix}{}", proto_field(e.field()));
     match e {
-        MotionError::OutOfLimits { .. } => out_of_range(&field, e),
-        _ => invalid(&field, e),
+        MotionError::OutOfLimits { .. } | MotionError::OutOfRange { .. } => {
+            out_of_range(&field, e.message())
+        }
+        MotionError::NotFinite { .. } | MotionError::BadCommand { .. } => {
+            invalid(&field, e.message())
+        }
     }
 }
 
@@ -50,6 +55,29 @@ pub fn proto_field(core: &str) -> String {
     out.replace("speeds.", "speeds_deg_per_s.")
 }
 
+/// Load shed: RESOURCE_EXHAUSTED (the client should back off and retry).
+pub fn shed(why: &str) -> Status {
+    Status::resource_exhausted(why.to_string())
+}
+
+/// A request message over its method's byte limit: RESOURCE_EXHAUSTED, before decoding.
+pub fn too_large(method: &str, limit: usize) -> Status {
+    Status::resource_exhausted(format!(
+        "the {method} request is larger than the {limit} bytes it may have"
+    ))
+}
+
+/// The request stream broke while it was read.
+pub fn invalid_stream(why: &str) -> Status {
+    Status::invalid_argument(format!("cannot read the request: {why}"))
+}
+
+/// INTERNAL, logged once here.
+pub fn internal(e: &dyn std::fmt::Display) -> Status {
+    tracing::error!(error = %e, "internal failure");
+    Status::internal(e.to_string())
+}
+
 /// Engine errors; internal ones are logged once here.
 pub fn engine(e: EngineError) -> Status {
     match &e {
@@ -61,6 +89,9 @@ pub fn engine(e: EngineError) -> Status {
         EngineError::EtagMismatch { .. } => Status::failed_precondition(e.to_string()),
         EngineError::Unavailable(_) => Status::unavailable(e.to_string()),
         EngineError::NotReady(m) => Status::unavailable(m.clone()),
+        EngineError::LimitReached { field, message } => {
+            field_status(Code::ResourceExhausted, field, message)
+        }
         EngineError::Corrupt { .. } | EngineError::Io(_) | EngineError::Internal(_) => {
             tracing::error!(error = %e, "engine failure");
             Status::internal(e.to_string())

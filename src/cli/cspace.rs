@@ -46,8 +46,8 @@ pub fn run_cspace(a: CspaceArgs) -> Result<i32, Failure> {
         let goal = full_pose(&inst, &parse_angles(&inst, "path_to", t)?);
         let req = PlanRequest::new(start, goal);
         let out = plan(&checker, &map, &req);
-        if let PlanOutcome::OutOfLimits { field, message } = &out {
-            return Err(InputError::new(field.clone(), message.clone()).into());
+        if let PlanOutcome::Invalid(e) = &out {
+            return Err(InputError::new(e.field().to_string(), e.message()).into());
         }
         path_found = Some((req, out));
     }

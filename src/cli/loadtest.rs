@@ -197,6 +197,7 @@ fn plan_name(o: i32) -> &'static str {
         Ok(pb::PlanOutcome::StartBlocked) => "start_blocked",
         Ok(pb::PlanOutcome::GoalBlocked) => "goal_blocked",
         Ok(pb::PlanOutcome::NoPath) => "no_path",
+        Ok(pb::PlanOutcome::Undecided) => "undecided",
         _ => "unspecified",
     }
 }

@@ -107,8 +107,8 @@ pub fn run_plan(a: PlanArgs) -> Result<i32, Failure> {
     let t = std::time::Instant::now();
     let out = plan(&checker, &map, &req);
     let plan_time_s = t.elapsed().as_secs_f64();
-    if let PlanOutcome::OutOfLimits { field, message } = &out {
-        return Err(InputError::new(field.clone(), message.clone()).into());
+    if let PlanOutcome::Invalid(e) = &out {
+        return Err(InputError::new(e.field().to_string(), e.message()).into());
     }
     let fmt = a.export.map(|e| match e {
         ExportArg::Nicos => ExportFormat::Nicos,

@@ -61,7 +61,7 @@ pub fn run_serve(a: ServeArgs) -> Result<i32, Failure> {
         .enable_all()
         .build()
         .map_err(|e| Failure::input("serve", e.to_string()))?;
-    rt.block_on(async move {
+    let result = rt.block_on(async move {
         let listener = tokio::net::TcpListener::bind(settings.listen)
             .await
             .map_err(|e| {
@@ -79,5 +79,8 @@ pub fn run_serve(a: ServeArgs) -> Result<i32, Failure> {
         };
         crate::server::run(listener, settings, shutdown).await?;
         Ok(0)
-    })
+    });
+    // Whatever still runs on the blocking pool (a watchdog ping) must not hold the exit.
+    rt.shutdown_timeout(std::time::Duration::from_secs(1));
+    result
 }

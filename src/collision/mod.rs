@@ -1,6 +1,7 @@
 //! Collision queries: the exact check at one pose ([`state_check`]) and the continuous check of
 //! a whole drive command ([`motion_check`]), after OMPL's split of state and motion validity.
 
+pub mod budget;
 pub mod motion;
 pub mod motion_check;
 pub mod state_check;
@@ -8,9 +9,11 @@ pub mod trace;
 pub mod trajectory;
 pub mod witness;
 
+pub use budget::{Budget, CancelOnDrop, Stop};
 pub use motion::Motion;
 pub use motion_check::{
-    check_batch, check_motion, check_path, Contact, MotionError, Outcome, Verdict,
+    check_batch, check_batch_within, check_motion, check_motion_within, check_path,
+    check_path_within, check_speeds, Contact, MotionError, Outcome, Verdict,
 };
 pub use state_check::{Clearance, LimitViolation, PoseReport, Scratch, StateChecker};
 pub use trace::PlaneTrace;

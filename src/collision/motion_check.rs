@@ -14,10 +14,11 @@ use std::collections::BinaryHeap;
 
 use rayon::prelude::*;
 
+use super::budget::{Budget, Stop};
 use super::motion::Motion;
 use super::state_check::{Scratch, StateChecker};
 use super::trajectory::{DriveCommand, Trajectory};
-use crate::model::{Axis, Pose};
+use crate::model::{limits, Axis, Pose};
 
 /// What the motion does.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
@@ -28,16 +29,21 @@ pub enum Outcome {
     Contact,
     /// The start pose is already in contact.
     StartInCollision,
+    /// The check stopped (work budget, deadline, cancellation) before it proved the motion
+    /// clear: not safe.
+    Undecided,
 }
 
 impl Outcome {
-    /// `safe`, `contact` or `start_in_collision`: the proto's words (`OUTCOME_SAFE`, ...), for
-    /// the CLI's JSON, metric labels and the load test (`api::convert` tests that they match).
+    /// `safe`, `contact`, `start_in_collision` or `undecided`: the proto's words
+    /// (`OUTCOME_SAFE`, ...), for the CLI's JSON, metric labels and the load test
+    /// (`api::convert` tests that they match).
     pub fn name(self) -> &'static str {
         match self {
             Outcome::Safe => "safe",
             Outcome::Contact => "contact",
             Outcome::StartInCollision => "start_in_collision",
+            Outcome::Undecided => "undecided",
         }
     }
 }
@@ -95,6 +101,9 @@ pub enum MotionError {
         lower: f64,
         upper: f64,
     },
+    /// A number outside its documented range ([`crate::model::limits`]).
+    #[error("{field}: {message}")]
+    OutOfRange { field: String, message: String },
     #[error("{field}: {message}")]
     BadCommand { field: String, message: String },
 }
@@ -105,9 +114,46 @@ impl MotionError {
         match self {
             MotionError::NotFinite { field, .. }
             | MotionError::OutOfLimits { field, .. }
+            | MotionError::OutOfRange { field, .. }
             | MotionError::BadCommand { field, .. } => field,
         }
     }
+
+    /// The message without the field (for renderers that put the field in front themselves).
+    pub fn message(&self) -> String {
+        match self {
+            MotionError::NotFinite { value, .. } => {
+                format!("must be a finite angle (deg), got {value}")
+            }
+            MotionError::OutOfLimits {
+                value,
+                lower,
+                upper,
+                ..
+            } => format!("{value} deg is outside the limits [{lower}, {upper}] deg"),
+            MotionError::OutOfRange { message, .. } | MotionError::BadCommand { message, .. } => {
+                message.clone()
+            }
+        }
+    }
+}
+
+/// Checks per-axis speed overrides (deg/s): not finite or <= 0 is a bad command, positive but
+/// outside [`limits::SPEED_DEG_PER_S`] out of range. Fields `speeds.aN`.
+pub fn check_speeds(speeds: &[Option<f64>; 6]) -> Result<(), MotionError> {
+    for a in Axis::ALL {
+        if let Some(v) = speeds[a.index()] {
+            if let Err(message) = limits::check_speed(v) {
+                let field = format!("speeds.{a}");
+                return Err(if v.is_finite() && v > 0.0 {
+                    MotionError::OutOfRange { field, message }
+                } else {
+                    MotionError::BadCommand { field, message }
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 fn validate(checker: &StateChecker, cmd: &DriveCommand) -> Result<(), MotionError> {
@@ -132,16 +178,16 @@ fn validate(checker: &StateChecker, cmd: &DriveCommand) -> Result<(), MotionErro
     let end = cmd.target.apply_to(&cmd.start);
     for (which, q) in [("start", &cmd.start), ("target", &end)] {
         if let Some((a, v)) = inst.limit_violation(q) {
-            let spec = inst.axis(a);
+            let (lower, upper) = inst.axis(a).range();
             return Err(MotionError::OutOfLimits {
                 field: format!("{which}.{a}"),
                 value: v,
-                lower: spec.lower_deg,
-                upper: spec.upper_deg,
+                lower,
+                upper,
             });
         }
     }
-    Ok(())
+    check_speeds(&cmd.speeds)
 }
 
 /// Step on the AABB bound instead of an exact query when it is at least this fraction of the
@@ -163,19 +209,57 @@ impl Ord for Due {
     }
 }
 
-/// Checks one drive command. `Err` only for input that cannot be checked.
+/// Checks one drive command with the default [`Budget`]. `Err` only for input that cannot be
+/// checked.
 pub fn check_motion(checker: &StateChecker, cmd: &DriveCommand) -> Result<Verdict, MotionError> {
+    check_motion_within(checker, cmd, &Budget::default())
+}
+
+/// The axis that arrives last (the one whose speed makes a move too long).
+fn slowest_axis(traj: &Trajectory) -> Axis {
+    let ends = traj.end_times_s();
+    Axis::ALL
+        .into_iter()
+        .max_by(|a, b| ends[a.index()].total_cmp(&ends[b.index()]))
+        .expect("six axes")
+}
+
+/// Steps between two looks at the clock and the cancellation flags.
+const POLL_EVERY: u64 = 64;
+
+/// Checks one drive command within `budget`: when the budget runs out the verdict is
+/// [`Outcome::Undecided`] (not safe), with the last instant proven clear.
+pub fn check_motion_within(
+    checker: &StateChecker,
+    cmd: &DriveCommand,
+    budget: &Budget,
+) -> Result<Verdict, MotionError> {
     validate(checker, cmd)?;
     let traj = Trajectory::new(checker.instrument(), cmd).map_err(|b| MotionError::BadCommand {
         field: b.field,
         message: b.message,
     })?;
-    Ok(check_path(checker, &traj))
+    let total = traj.duration_s();
+    if total.is_nan() || total > limits::MOVE_DURATION_S {
+        return Err(MotionError::OutOfRange {
+            field: format!("speeds.{}", slowest_axis(&traj)),
+            message: format!(
+                "the move would take {total:.3e} s, longer than the {:.0e} s a check covers; raise the speed",
+                limits::MOVE_DURATION_S
+            ),
+        });
+    }
+    Ok(check_path_within(checker, &traj, budget))
 }
 
 /// The sweep check of any [`Motion`] (a drive command's [`Trajectory`], the live monitor's
-/// predictions). The caller has checked that its poses are finite.
+/// predictions) with the default [`Budget`]. The caller has checked that its poses are finite.
 pub fn check_path(checker: &StateChecker, traj: &impl Motion) -> Verdict {
+    check_path_within(checker, traj, &Budget::default())
+}
+
+/// As [`check_path`], within `budget` ([`Outcome::Undecided`] when it runs out).
+pub fn check_path_within(checker: &StateChecker, traj: &impl Motion, budget: &Budget) -> Verdict {
     let inst = checker.instrument();
     let total = traj.duration_s();
     let tol = inst.params.motion.contact_tolerance_m;
@@ -213,31 +297,49 @@ pub fn check_path(checker: &StateChecker, traj: &impl Motion) -> Verdict {
             .map(|(l, t)| l * t)
             .sum()
     };
-    // Largest t' with Σ L_k |q_k(t') - q_k(t)| <= d - tol/2: the rate bound gives a safe first
-    // guess, the real trajectory (axes that wait or have arrived) extends it.
+    // Largest t' with Σ L_k |q_k(t') - q_k(t)| <= d - tol/2, or `None` when the pair stays
+    // clear to the end. Every axis moves monotonically, so the lever distance swept over
+    // [t, t'] is exactly `lever_sum(p, t, t')`: the rate bound gives a safe first step, a
+    // galloping search along the real trajectory (axes that wait, have arrived or crawl)
+    // extends it, and a short bisection tightens it. The number of steps therefore follows
+    // the travel, not the ratio of the fastest to the slowest axis.
     let advance = |p: usize, t: f64, d: f64| -> Option<f64> {
-        let rate = rates[p];
-        if rate <= 0.0 {
+        let room = d - 0.5 * tol;
+        if lever_sum(p, t, total) <= room || rates[p] <= 0.0 {
             return None;
         }
-        let budget = d - 0.5 * tol;
-        let mut next = t + budget / rate;
-        for _ in 0..3 {
+        let mut lo = t + room / rates[p];
+        if lo >= total {
+            return Some(total);
+        }
+        let mut step = lo - t;
+        let mut hi = total;
+        loop {
+            step *= 2.0;
+            let next = t + step;
             if next >= total {
                 break;
             }
-            let g = lever_sum(p, t, next);
-            if g >= budget * 0.999 {
+            if lever_sum(p, t, next) > room {
+                hi = next;
                 break;
             }
-            next += (budget - g) / rate;
+            lo = next;
         }
-        (next < total).then_some(next)
+        for _ in 0..4 {
+            let mid = 0.5 * (lo + hi);
+            if lever_sum(p, t, mid) <= room {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        Some(lo)
     };
-    for (p, &rate) in rates.iter().enumerate() {
+    for (p, last) in last_exact.iter_mut().enumerate() {
         checker.ensure_pair(p, &mut s);
         let bound = checker.pair_bound(p, &s);
-        if bound - 0.5 * tol >= rate * total {
+        if bound - 0.5 * tol >= lever_sum(p, 0.0, total) {
             continue; // clear for the whole motion
         }
         queries += 1;
@@ -246,7 +348,7 @@ pub fn check_path(checker: &StateChecker, traj: &impl Motion) -> Verdict {
         if d <= tol {
             start_contacts.push((p, d));
         } else if let Some(next) = advance(p, 0.0, d) {
-            last_exact[p] = d;
+            *last = d;
             heap.push(Due(next, p as u32));
         }
     }
@@ -286,7 +388,35 @@ pub fn check_path(checker: &StateChecker, traj: &impl Motion) -> Verdict {
     }
 
     let mut placed_t = 0.0;
+    let mut steps = 0u64;
+    let stop_at = budget.steps_per_check;
     while let Some(Due(t, p)) = heap.pop() {
+        steps += 1;
+        let stop = if steps > stop_at {
+            Some(Stop::Steps(stop_at))
+        } else if steps.is_multiple_of(POLL_EVERY) {
+            budget.charge(POLL_EVERY)
+        } else {
+            None
+        };
+        if let Some(stop) = stop {
+            // Every pair is proven clear up to its due time, the earliest of which is `t`.
+            return Verdict {
+                outcome: Outcome::Undecided,
+                reason: format!(
+                    "not proven safe: {stop} after {steps} steps, {t:.2} s into the {total:.2} s move; \
+                     refused (split the move into shorter ones or use the configured speeds)"
+                ),
+                contact: None,
+                last_safe_time_s: t,
+                last_safe_fraction: frac(t),
+                last_safe_pose: traj.pose_at(t),
+                min_clearance_m: min_clear.max(0.0),
+                duration_s: total,
+                tolerance_m: tol,
+                distance_queries: queries,
+            };
+        }
         let p = p as usize;
         if t > placed_t {
             checker.set_frames_lazy(&inst.frame_poses(&traj.pose_at(t)), &mut s);
@@ -294,7 +424,7 @@ pub fn check_path(checker: &StateChecker, traj: &impl Motion) -> Verdict {
         }
         checker.ensure_pair(p, &mut s);
         let bound = checker.pair_bound(p, &s);
-        if bound - 0.5 * tol >= rates[p] * (total - t) {
+        if bound - 0.5 * tol >= lever_sum(p, t, total) {
             continue;
         }
         // A tight AABB bound is a valid distance lower bound: step on it and save the query.
@@ -343,6 +473,7 @@ pub fn check_path(checker: &StateChecker, traj: &impl Motion) -> Verdict {
         }
     }
 
+    budget.charge(steps % POLL_EVERY);
     // The end pose is measured exactly for the reported clearance.
     let end = traj.end();
     let c = checker.clearance(&end, &mut s);
@@ -365,10 +496,23 @@ pub fn check_path(checker: &StateChecker, traj: &impl Motion) -> Verdict {
     }
 }
 
-/// Checks many commands in parallel (rayon), in order.
+/// Checks many commands in parallel (rayon), in order, with the default budget per command.
 pub fn check_batch(
     checker: &StateChecker,
     cmds: &[DriveCommand],
 ) -> Vec<Result<Verdict, MotionError>> {
-    cmds.par_iter().map(|c| check_motion(checker, c)).collect()
+    let budget = Budget::new(super::budget::STEPS_PER_CHECK, u64::MAX);
+    check_batch_within(checker, cmds, &budget)
+}
+
+/// As [`check_batch`], every command under the one `budget` (its per-check allowance each,
+/// its total, deadline and cancellation together).
+pub fn check_batch_within(
+    checker: &StateChecker,
+    cmds: &[DriveCommand],
+    budget: &Budget,
+) -> Vec<Result<Verdict, MotionError>> {
+    cmds.par_iter()
+        .map(|c| check_motion_within(checker, c, budget))
+        .collect()
 }

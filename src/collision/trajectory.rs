@@ -197,13 +197,10 @@ impl Trajectory {
                 Some(t) => t - start,
             };
             let v = match cmd.speeds[a.index()] {
-                Some(v) if !(v.is_finite() && v > 0.0) => {
-                    return Err(BadCommand {
-                        field: format!("speeds.{a}"),
-                        message: format!("speed must be a finite number > 0 (deg/s), got {v}"),
-                    })
-                }
-                Some(v) => v,
+                Some(v) => crate::model::limits::check_speed(v).map_err(|message| BadCommand {
+                    field: format!("speeds.{a}"),
+                    message,
+                })?,
                 None => spec.speed_deg_per_s,
             };
             let acc = if cmd.use_acceleration {
@@ -296,6 +293,11 @@ impl Trajectory {
                 .abs()
                 .to_radians()
         })
+    }
+
+    /// When each axis arrives (0 for an axis that does not move), seconds.
+    pub fn end_times_s(&self) -> [f64; 6] {
+        std::array::from_fn(|i| self.paths[i].end_time())
     }
 
     /// Total angle travelled per axis, degrees (signed).

@@ -24,6 +24,38 @@ pub struct Guard {
     worker: Mutex<Option<JoinHandle<()>>>,
     /// Size of the rebuild pool (settings resolved: never 0).
     rebuild_threads: usize,
+    max_obstacles: usize,
+}
+
+/// Refuses a request id or actor that is empty, too long or does not print.
+fn check_ids(req: &UpdateRequest) -> Result<(), EngineError> {
+    use crate::model::limits::{check_text, ID_CHARS, OPS_PER_UPDATE, PROBE_POSES};
+    let bad = |field: &str, message: String| EngineError::InvalidRequest {
+        field: field.into(),
+        message,
+    };
+    if let Some(id) = req.request_id.as_deref().filter(|s| !s.is_empty()) {
+        check_text(id, ID_CHARS).map_err(|m| bad("request_id", m))?;
+    }
+    if req.ops.len() > OPS_PER_UPDATE {
+        return Err(bad(
+            "ops",
+            format!(
+                "at most {OPS_PER_UPDATE} operations per update, got {}",
+                req.ops.len()
+            ),
+        ));
+    }
+    if req.probe_poses.len() > PROBE_POSES {
+        return Err(bad(
+            "probe_poses",
+            format!(
+                "at most {PROBE_POSES} probe poses per update, got {}",
+                req.probe_poses.len()
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn check_settings(s: &GuardSettings) -> Result<(), EngineError> {
@@ -47,7 +79,11 @@ impl Guard {
         let snapshot = match stored {
             Some(st) => {
                 let inst = build_instrument(&base, st.obstacles).map_err(|e| {
-                    if e.path.starts_with("obstacles") {
+                    // The store is at fault when the instrument builds without its obstacles
+                    // (e.g. a stored obstacle overlaps a fixed body): name the file.
+                    if e.path.starts_with("obstacles")
+                        || build_instrument(&base, Vec::new()).is_ok()
+                    {
                         EngineError::Corrupt {
                             path: store.path(),
                             message: format!("stored obstacles do not fit the instrument: {e}"),
@@ -104,6 +140,7 @@ impl Guard {
             writer: Mutex::new(store),
             worker: Mutex::new(Some(handle)),
             rebuild_threads,
+            max_obstacles: settings.max_obstacles,
         })
     }
 
@@ -134,6 +171,7 @@ impl Guard {
             EngineError::Unavailable("the obstacle writer failed earlier; restart the guard".into())
         })?;
         let cur = self.snapshot();
+        check_ids(&req)?;
         let request_id = req.request_id.as_deref().filter(|s| !s.is_empty());
         let print = fingerprint(&req.ops);
         if let Some(id) = request_id {
@@ -160,7 +198,26 @@ impl Guard {
         }
         check_probes(&req.probe_poses)?;
         let inst = candidate(&self.base, cur.obstacles(), &req.ops)?;
-        let next = Snapshot::new(inst, cur.obstacles_version + 1);
+        let count = inst.params.obstacles.len();
+        if count > self.max_obstacles && count > cur.obstacles().len() {
+            return Err(EngineError::LimitReached {
+                field: "ops".into(),
+                message: format!(
+                    "the update would leave {count} obstacles, more than the {} the guard holds (setting max_obstacles)",
+                    self.max_obstacles
+                ),
+            });
+        }
+        let version = cur.obstacles_version.checked_add(1).ok_or_else(|| {
+            EngineError::LimitReached {
+                field: "obstacles_version".into(),
+                message: format!(
+                    "the version counter is at its maximum ({}); versions never wrap: move the store away to start a new history",
+                    cur.obstacles_version
+                ),
+            }
+        })?;
+        let next = Snapshot::new(inst, version);
         let newly_blocked = req
             .probe_poses
             .iter()
@@ -188,9 +245,8 @@ impl Guard {
             fingerprint: print,
             outcome: outcome.clone(),
         });
-        store.commit(&stored_of(&next), record)?;
         let now = SystemTime::now();
-        let entry = AuditEntry {
+        let mut entry = AuditEntry {
             time: rfc3339(now),
             time_unix_s: unix_s(now),
             actor: req.actor.clone(),
@@ -199,10 +255,16 @@ impl Guard {
             etag_before: outcome.etag_before.clone(),
             etag_after: outcome.etag_after.clone(),
             obstacles_version: outcome.obstacles_version,
+            aborted: false,
         };
-        if let Err(e) = store.append_audit(&entry) {
-            // The update is durable already; refusing now would misreport it.
-            tracing::error!(error = %e, version = outcome.obstacles_version, "audit entry lost");
+        // The audit line first: an update that cannot be audited is refused, unchanged.
+        store.append_audit(&entry)?;
+        if let Err(e) = store.commit(&stored_of(&next), record) {
+            entry.aborted = true;
+            if let Err(a) = store.append_audit(&entry) {
+                tracing::error!(error = %a, version = entry.obstacles_version, "cannot mark the audit entry aborted");
+            }
+            return Err(e);
         }
         self.shared.current.rcu(|c| {
             let mut s = next.clone();

@@ -20,10 +20,13 @@ mod query;
 mod rebuild;
 mod snapshot;
 pub mod store;
+pub mod work;
 
 use std::path::PathBuf;
 use std::time::Duration;
 
+/// Limits the edges use ([`crate::model::limits`]).
+pub use crate::model::limits::{BATCH, DEFAULT_MAX_OBSTACLES};
 pub use guard::Guard;
 pub use ops::{ObstacleOp, UpdateOutcome, UpdateRequest};
 pub use picture::MapPicture;
@@ -32,6 +35,7 @@ pub use query::{MappedSnapshot, TargetEvaluation, Versions};
 pub use rebuild::InjectedFailure;
 pub use snapshot::{etag_of, MapSnapshot, Snapshot};
 pub use store::AuditEntry;
+pub use work::WorkPool;
 
 /// How a guard runs.
 #[derive(Clone, Debug, PartialEq)]
@@ -47,6 +51,9 @@ pub struct GuardSettings {
     /// Coalescing window: a rebuild starts once no update came for this long (bounded by
     /// [`MAX_DEBOUNCE_FACTOR`] windows in a continuous burst).
     pub debounce: Duration,
+    /// Most obstacles the store may hold: an update that would leave more is refused
+    /// ([`EngineError::LimitReached`]). Default [`crate::model::limits::DEFAULT_MAX_OBSTACLES`].
+    pub max_obstacles: usize,
 }
 
 /// A continuous burst delays a rebuild by at most this many debounce windows.
@@ -61,6 +68,7 @@ impl GuardSettings {
             resolution_deg: (0.5, 0.5),
             rebuild_threads: 0,
             debounce: Duration::from_millis(50),
+            max_obstacles: crate::model::limits::DEFAULT_MAX_OBSTACLES,
         }
     }
 
@@ -111,6 +119,10 @@ pub enum EngineError {
     /// A step that should not fail did (e.g. drawing a picture); logged where it is mapped.
     #[error("internal: {0}")]
     Internal(String),
+    /// A limit of the store is reached: the obstacle count (`field` = `ops`) or the version
+    /// counter (`obstacles_version`). Nothing changed.
+    #[error("{field}: {message}")]
+    LimitReached { field: String, message: String },
 }
 
 /// What the rebuild worker is doing.

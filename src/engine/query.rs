@@ -11,7 +11,9 @@ use std::time::Duration;
 use rayon::prelude::*;
 
 use super::{EngineError, Guard, MapSnapshot, RebuildState, Snapshot};
-use crate::collision::{check_batch, check_motion, DriveCommand, MotionError, MotionMode, Verdict};
+use crate::collision::{
+    check_batch_within, check_motion_within, Budget, DriveCommand, MotionError, MotionMode, Verdict,
+};
 use crate::model::Pose;
 use crate::planner::{map_at, off_plane_axis, plan_with, PlanOutcome, PlanRequest};
 
@@ -72,8 +74,8 @@ impl MappedSnapshot {
     }
 
     /// Plans on this map against this snapshot's (newest) obstacles. Maps at other values
-    /// of the off-plane arm are built when first needed and kept with the map.
-    pub fn plan(&self, req: &PlanRequest) -> PlanOutcome {
+    /// of the off-plane arm are built when first needed and kept with the map. Within `budget`.
+    pub fn plan(&self, req: &PlanRequest, budget: &Budget) -> PlanOutcome {
         let s = &self.snapshot;
         plan_with(
             &s.checker,
@@ -81,18 +83,29 @@ impl MappedSnapshot {
             &self.map.arm_maps,
             s.obstacles_version,
             req,
+            budget,
         )
     }
 
     /// Builds (or finds) the maps at the off-plane arm values of `poses` one after the other,
     /// up to the cache's size, so that parallel plans find them instead of each building.
-    fn warm_arm_maps(&self, poses: impl IntoIterator<Item = Pose>) {
+    /// Values outside the arm's limits are left to the plans, which refuse them; the warm-up
+    /// stops when `budget` does.
+    fn warm_arm_maps(&self, poses: impl IntoIterator<Item = Pose>, budget: &Budget) {
+        let s = &self.snapshot;
         let o = off_plane_axis(&self.map.map);
-        let mut values: Vec<f64> = poses.into_iter().map(|q| q.get(o)).collect();
+        let (lower, upper) = s.instrument.axis(o).range();
+        let mut values: Vec<f64> = poses
+            .into_iter()
+            .map(|q| q.get(o))
+            .filter(|v| (lower..=upper).contains(v))
+            .collect();
         values.sort_by(f64::total_cmp);
         values.dedup();
-        let s = &self.snapshot;
         for v in values.into_iter().take(crate::planner::ARM_MAP_CAPACITY) {
+            if budget.stopped().is_some() {
+                return;
+            }
             // A failed build is reported by the plan that needs the map.
             let _ = map_at(
                 &s.checker,
@@ -131,9 +144,13 @@ pub struct TargetEvaluation {
 impl Guard {
     /// Checks a drive command against the newest accepted obstacles. Never waits for the
     /// road map.
-    pub fn validate(&self, cmd: &DriveCommand) -> Result<(Verdict, Versions), MotionError> {
+    pub fn validate(
+        &self,
+        cmd: &DriveCommand,
+        budget: &Budget,
+    ) -> Result<(Verdict, Versions), MotionError> {
         let s = self.snapshot();
-        let v = check_motion(&s.checker, cmd)?;
+        let v = check_motion_within(&s.checker, cmd, budget)?;
         Ok((v, Versions::of(&s)))
     }
 
@@ -141,9 +158,13 @@ impl Guard {
     pub fn validate_batch(
         &self,
         cmds: &[DriveCommand],
+        budget: &Budget,
     ) -> (Vec<Result<Verdict, MotionError>>, Versions) {
         let s = self.snapshot();
-        (check_batch(&s.checker, cmds), Versions::of(&s))
+        (
+            check_batch_within(&s.checker, cmds, budget),
+            Versions::of(&s),
+        )
     }
 
     /// A snapshot with a road map; waits up to `wait` for the first one.
@@ -163,9 +184,10 @@ impl Guard {
         &self,
         req: &PlanRequest,
         wait: Duration,
+        budget: &Budget,
     ) -> Result<(PlanOutcome, Versions), EngineError> {
         let m = self.mapped(wait)?;
-        let out = m.plan(req);
+        let out = m.plan(req, budget);
         if m.stale() && matches!(out, PlanOutcome::NoPath(_)) {
             let fresh = self
                 .wait_for_map(m.snapshot.obstacles_version, wait)
@@ -176,7 +198,7 @@ impl Guard {
                          retry in 1 s",
                     )
                 })?;
-            return Ok((fresh.plan(req), fresh.versions()));
+            return Ok((fresh.plan(req, budget), fresh.versions()));
         }
         Ok((out, m.versions()))
     }
@@ -191,6 +213,7 @@ impl Guard {
         mode: &MotionMode,
         plan_paths: bool,
         wait: Duration,
+        budget: &Budget,
     ) -> Result<(Vec<TargetEvaluation>, Versions), EngineError> {
         let mapped = if plan_paths {
             Some(self.mapped(wait)?)
@@ -202,7 +225,7 @@ impl Guard {
             None => self.snapshot(),
         };
         if let Some(m) = &mapped {
-            m.warm_arm_maps(targets.iter().copied().chain([current]));
+            m.warm_arm_maps(targets.iter().copied().chain([current]), budget);
         }
         let inst = &s.instrument;
         let (x, y) = inst.params.kinematics.fixed.plane_axes();
@@ -212,7 +235,7 @@ impl Guard {
                 let mut e = TargetEvaluation::default();
                 let mut cmd = DriveCommand::to_pose(current, target);
                 cmd.mode = mode.clone();
-                match check_motion(&s.checker, &cmd) {
+                match check_motion_within(&s.checker, &cmd, budget) {
                     Ok(v) => {
                         e.safe_directly = v.safe();
                         e.direct_travel_time_s = v.duration_s;
@@ -225,7 +248,7 @@ impl Guard {
                     // trace), waypoints, times and lengths.
                     let mut req = PlanRequest::new(current, *target);
                     req.mode = mode.clone();
-                    let out = m.plan(&req);
+                    let out = m.plan(&req, budget);
                     if let Some(p) = out.found() {
                         e.reachable = true;
                         e.path_travel_time_s = p.travel_time_s;
@@ -257,12 +280,13 @@ impl Guard {
         path: Option<(Pose, Pose)>,
         size: (u32, u32),
         wait: Duration,
+        budget: &Budget,
     ) -> Result<(Vec<u8>, Versions), EngineError> {
         let m = self.mapped(wait)?;
         // The driven trace of the planned path, not the chords between its waypoints.
         let trace = path.and_then(|(a, b)| {
             let req = PlanRequest::new(a, b);
-            m.plan(&req).found().map(|p| {
+            m.plan(&req, budget).found().map(|p| {
                 crate::planner::driven_trace(&m.snapshot.checker, &m.map.map, &req, &p.waypoints)
             })
         });

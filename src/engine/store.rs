@@ -9,9 +9,12 @@
 //!   `obstacles.json.tmp`, fsynced, renamed over, directory fsynced. A file that does not
 //!   parse, has another format, or whose etag does not match its obstacles is corrupt: the
 //!   guard refuses to start.
-//! - `audit.jsonl`: one JSON object per accepted update, appended and fsynced: `time`
-//!   (RFC 3339, UTC), `time_unix_s`, `actor`, `request_id`, `ops` (one summary per op),
-//!   `etag_before`, `etag_after`, `obstacles_version`.
+//! - `audit.jsonl`: one JSON object per update, appended and fsynced *before* the store is
+//!   replaced (an update whose audit line cannot be written is refused and changes nothing):
+//!   `time` (RFC 3339, UTC), `time_unix_s`, `actor`, `request_id`, `ops` (one summary per op),
+//!   `etag_before`, `etag_after`, `obstacles_version`. Should the store then fail to be
+//!   replaced, a line with `"aborted": true` and the same `obstacles_version` follows (best
+//!   effort); either way an entry whose version is above the store's was not applied.
 
 use std::collections::VecDeque;
 use std::fs::{self, File, OpenOptions};
@@ -76,6 +79,9 @@ pub struct AuditEntry {
     pub etag_before: String,
     pub etag_after: String,
     pub obstacles_version: u64,
+    /// Set on the line that follows an entry whose update then failed to commit.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub aborted: bool,
 }
 
 /// The store of one data directory. Not synchronised: the guard's writer mutex owns it.
@@ -130,6 +136,18 @@ impl Store {
             _lock: lock_dir(dir)?,
         };
         let path = store.path();
+        let limit = crate::model::limits::STORE_BYTES;
+        if let Ok(m) = fs::metadata(&path) {
+            if m.len() > limit {
+                return Err(EngineError::Corrupt {
+                    path,
+                    message: format!(
+                        "{} bytes, more than the {limit} bytes a store may hold",
+                        m.len()
+                    ),
+                });
+            }
+        }
         let bytes = match fs::read(&path) {
             Ok(b) => b,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((store, None)),

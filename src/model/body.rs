@@ -209,9 +209,8 @@ fn positive(x: f64, path: &str, what: &str) -> Result<f64, ModelError> {
 impl Body {
     /// Validates one body. `path` is the key path of the entry (e.g. `bodies[3]`).
     pub fn from_params(p: &BodyParams, is_obstacle: bool, path: &str) -> Result<Body, ModelError> {
-        if p.name.trim().is_empty() {
-            return Err(ModelError::new(format!("{path}.name"), "must not be empty"));
-        }
+        super::limits::check_name(&p.name)
+            .map_err(|m| ModelError::new(format!("{path}.name"), m))?;
         if p.name.starts_with('@') {
             return Err(ModelError::new(
                 format!("{path}.name"),

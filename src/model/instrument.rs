@@ -33,9 +33,16 @@ pub struct AxisSpec {
 pub const LIMIT_EPS_DEG: f64 = 1e-9;
 
 impl AxisSpec {
+    /// Within the software limits, or for an endless axis within
+    /// ±[`super::limits::ENDLESS_ABS_DEG`].
     pub fn within_limits(&self, deg: f64) -> bool {
-        self.wrap
-            || (deg >= self.lower_deg - LIMIT_EPS_DEG && deg <= self.upper_deg + LIMIT_EPS_DEG)
+        let (lo, hi) = self.range();
+        deg >= lo - LIMIT_EPS_DEG && deg <= hi + LIMIT_EPS_DEG
+    }
+
+    /// The angles the guard accepts for this axis (see [`Self::within_limits`]), motor degrees.
+    pub fn range(&self) -> (f64, f64) {
+        super::limits::angle_range(self.wrap, self.lower_deg, self.upper_deg)
     }
 }
 
@@ -91,22 +98,10 @@ fn check_axis(a: Axis, p: &AxisParams) -> Result<AxisSpec, ModelError> {
             format!("must be >= lower_deg ({} > {})", p.lower_deg, p.upper_deg),
         ));
     }
-    if !(p.speed_deg_per_s.is_finite() && p.speed_deg_per_s > 0.0) {
-        return Err(ModelError::new(
-            key("speed_deg_per_s"),
-            format!(
-                "must be a finite number > 0 (deg/s), got {}",
-                p.speed_deg_per_s
-            ),
-        ));
-    }
+    super::limits::check_speed(p.speed_deg_per_s)
+        .map_err(|m| ModelError::new(key("speed_deg_per_s"), m))?;
     if let Some(acc) = p.accel_deg_per_s2 {
-        if !(acc.is_finite() && acc > 0.0) {
-            return Err(ModelError::new(
-                key("accel_deg_per_s2"),
-                format!("must be a finite number > 0 (deg/s²), got {acc}"),
-            ));
-        }
+        super::limits::check_accel(acc).map_err(|m| ModelError::new(key("accel_deg_per_s2"), m))?;
     }
     let sense = match p.sense {
         None => 1.0,

@@ -4,6 +4,7 @@
 mod axis;
 mod body;
 mod instrument;
+pub mod limits;
 pub mod params;
 pub mod upright;
 

@@ -22,7 +22,7 @@ use std::sync::{Arc, Mutex};
 
 use super::corridor::Corridor;
 use super::{plan_plane, Ctx, PlanOutcome, PlanRequest, PlannedPath, PlannerMap, Strategy};
-use crate::collision::StateChecker;
+use crate::collision::{Budget, StateChecker};
 use crate::model::Axis;
 use crate::roadmap::RoadmapError;
 
@@ -166,12 +166,14 @@ pub(super) fn maps_for<'a>(
 }
 
 /// Plans a request whose start and goal differ in the off-plane arm: `ms` is the map at the
-/// start's value, `mg` the map at the goal's.
+/// start's value, `mg` the map at the goal's. Every sweep check and both legs share `budget`;
+/// when it runs out the answer is [`PlanOutcome::Undecided`].
 pub fn plan(
     checker: &StateChecker,
     ms: &PlannerMap,
     mg: &PlannerMap,
     req: &PlanRequest,
+    budget: &Budget,
 ) -> PlanOutcome {
     let o = off_plane_axis(ms);
     let (cs, cg) = (
@@ -182,10 +184,17 @@ pub fn plan(
     let (s, g) = (ms.plane_of(&req.start), mg.plane_of(&req.goal));
     let need = required.min(cs.clearance(s)).min(cg.clearance(g)) - cs.slack_deg;
 
-    let ctx = Ctx { checker, cor: cs };
+    let ctx = Ctx {
+        checker,
+        cor: cs,
+        budget,
+    };
     let cs = &ctx.cor;
     // 1. The direct move, arm and plane axes together.
     let direct = ctx.sweep(&req.start, &req.goal);
+    if let Some(out) = ctx.stopped() {
+        return out;
+    }
     if direct.safe() && req.strategy == Strategy::Shortest {
         if let Some(t) = cs.trace_poses(&req.start, &req.goal) {
             if cs.trace_keeps(&t, need) && cg.trace_keeps(&t, need) {
@@ -285,6 +294,9 @@ pub fn plan(
             swept += 1;
             let (ps, pg) = (cs.pose(p), cg.pose(p));
             let v = ctx.sweep(&ps, &pg);
+            if let Some(out) = ctx.stopped() {
+                return out;
+            }
             if !v.safe() {
                 if p == s {
                     at_start = Some(v.reason);
@@ -303,12 +315,15 @@ pub fn plan(
                 ..req.clone()
             };
             match (
-                plan_plane(checker, ms, &to_p),
-                plan_plane(checker, mg, &from_p),
+                plan_plane(checker, ms, &to_p, budget),
+                plan_plane(checker, mg, &from_p, budget),
             ) {
                 (PlanOutcome::Found(a), PlanOutcome::Found(b)) => {
                     let arm_deg = cs.clearance(p).min(cg.clearance(p));
                     return PlanOutcome::Found(join(a, (pg, v), b, arm_deg));
+                }
+                (out @ PlanOutcome::Undecided(_), _) | (_, out @ PlanOutcome::Undecided(_)) => {
+                    return out
                 }
                 (PlanOutcome::Found(_), other) | (other, _) => {
                     last_leg_failure = Some(other.reason())

@@ -14,7 +14,10 @@ mod route;
 pub use arm::{map_at, off_plane_axis, ArmMaps, MapRef, ARM_MAP_CAPACITY};
 pub use corridor::Corridor;
 
-use crate::collision::{check_motion, MotionMode, PlaneTrace, StateChecker, Trajectory, Verdict};
+use crate::collision::{
+    check_motion_within, check_speeds, Budget, MotionError, MotionMode, Outcome, PlaneTrace,
+    StateChecker, Trajectory, Verdict,
+};
 use crate::cspace::{Grid, PlaneSpec};
 use crate::model::{Axis, Pose};
 use crate::roadmap::{self, Cost, Roadmap, RoadmapError};
@@ -131,21 +134,24 @@ pub enum PlanOutcome {
     GoalBlocked(String),
     /// Start and goal lie in different free regions (or cannot reach the road map).
     NoPath(String),
-    OutOfLimits {
-        field: String,
-        message: String,
-    },
+    /// The planner stopped (work budget, deadline, cancellation) before it found and verified a
+    /// path: no path is returned.
+    Undecided(String),
+    /// The request cannot be planned: a pose out of limits or not finite, a speed out of range,
+    /// a bad order.
+    Invalid(MotionError),
 }
 
 impl PlanOutcome {
-    /// `found`, `start_blocked`, `goal_blocked`, `no_path` or `out_of_limits`.
+    /// `found`, `start_blocked`, `goal_blocked`, `no_path`, `undecided` or `invalid`.
     pub fn name(&self) -> &'static str {
         match self {
             PlanOutcome::Found(_) => "found",
             PlanOutcome::StartBlocked(_) => "start_blocked",
             PlanOutcome::GoalBlocked(_) => "goal_blocked",
             PlanOutcome::NoPath(_) => "no_path",
-            PlanOutcome::OutOfLimits { .. } => "out_of_limits",
+            PlanOutcome::Undecided(_) => "undecided",
+            PlanOutcome::Invalid(_) => "invalid",
         }
     }
 
@@ -160,10 +166,11 @@ impl PlanOutcome {
         match self {
             PlanOutcome::Found(p) if p.direct => "direct move is safe".into(),
             PlanOutcome::Found(p) => format!("path with {} waypoints", p.waypoints.len()),
-            PlanOutcome::StartBlocked(r) | PlanOutcome::GoalBlocked(r) | PlanOutcome::NoPath(r) => {
-                r.clone()
-            }
-            PlanOutcome::OutOfLimits { field, message } => format!("{field}: {message}"),
+            PlanOutcome::StartBlocked(r)
+            | PlanOutcome::GoalBlocked(r)
+            | PlanOutcome::NoPath(r)
+            | PlanOutcome::Undecided(r) => r.clone(),
+            PlanOutcome::Invalid(e) => e.to_string(),
         }
     }
 }
@@ -176,14 +183,15 @@ const MAX_SPLIT_DEPTH: u32 = 6;
 struct Ctx<'a> {
     checker: &'a StateChecker,
     cor: Corridor<'a>,
+    budget: &'a Budget,
 }
 
 impl Ctx<'_> {
     fn sweep(&self, a: &Pose, b: &Pose) -> Verdict {
-        match check_motion(self.checker, &self.cor.command(a, b)) {
+        match check_motion_within(self.checker, &self.cor.command(a, b), self.budget) {
             Ok(v) => v,
             Err(e) => Verdict {
-                outcome: crate::collision::Outcome::Contact,
+                outcome: Outcome::Contact,
                 reason: e.to_string(),
                 contact: None,
                 last_safe_time_s: 0.0,
@@ -206,7 +214,7 @@ impl Ctx<'_> {
             out.push((pb, v));
             return true;
         }
-        if depth == 0 {
+        if depth == 0 || self.budget.stopped().is_some() {
             return false;
         }
         let m = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
@@ -214,24 +222,38 @@ impl Ctx<'_> {
     }
 }
 
-fn limits(checker: &StateChecker, which: &str, q: &Pose) -> Option<PlanOutcome> {
+impl Ctx<'_> {
+    /// The reason to stop planning, as an outcome (`None`: go on).
+    fn stopped(&self) -> Option<PlanOutcome> {
+        self.budget.stopped().map(|stop| {
+            PlanOutcome::Undecided(format!(
+                "no path: the planner stopped before it found a verified path ({stop} after {} steps)",
+                self.budget.spent()
+            ))
+        })
+    }
+}
+
+fn limits(checker: &StateChecker, which: &str, q: &Pose) -> Result<(), MotionError> {
     let inst = checker.instrument();
     if let Some(a) = q.first_non_finite() {
-        return Some(PlanOutcome::OutOfLimits {
+        return Err(MotionError::NotFinite {
             field: format!("{which}.{a}"),
-            message: "must be a finite angle (deg)".into(),
+            value: q.get(a),
         });
     }
-    inst.limit_violation(q).map(|(a, v)| {
-        let s = inst.axis(a);
-        PlanOutcome::OutOfLimits {
-            field: format!("{which}.{a}"),
-            message: format!(
-                "{v} deg is outside the limits [{}, {}] deg",
-                s.lower_deg, s.upper_deg
-            ),
+    match inst.limit_violation(q) {
+        None => Ok(()),
+        Some((a, v)) => {
+            let (lower, upper) = inst.axis(a).range();
+            Err(MotionError::OutOfLimits {
+                field: format!("{which}.{a}"),
+                value: v,
+                lower,
+                upper,
+            })
         }
-    })
+    }
 }
 
 fn blocked(checker: &StateChecker, q: &Pose) -> Option<String> {
@@ -240,33 +262,38 @@ fn blocked(checker: &StateChecker, q: &Pose) -> Option<String> {
         .then(|| format!("in collision at {q}: {}", r.contacts_text()))
 }
 
-/// Plans a path. The checker must carry the obstacles the answer is for; the map may be older
-/// (every segment is re-verified). Maps at other values of the off-plane arm are built for
-/// this call only; the daemon keeps them with its map ([`plan_with`]).
+/// Plans a path with the default [`Budget`]. The checker must carry the obstacles the answer
+/// is for; the map may be older (every segment is re-verified). Maps at other values of the
+/// off-plane arm are built for this call only; the daemon keeps them with its map
+/// ([`plan_with`]).
 pub fn plan(checker: &StateChecker, map: &PlannerMap, req: &PlanRequest) -> PlanOutcome {
-    plan_with(checker, map, &ArmMaps::new(2), 0, req)
+    plan_with(checker, map, &ArmMaps::new(2), 0, req, &Budget::default())
 }
 
-/// [`plan`] with a cache of maps at other values of the off-plane arm; `tag` names the
-/// obstacles the checker carries (cached maps are kept per tag).
+/// [`plan`] with a cache of maps at other values of the off-plane arm (`tag` names the
+/// obstacles the checker carries; cached maps are kept per tag), within `budget` (shared by
+/// every sweep check of the plan): when it runs out the answer is
+/// [`PlanOutcome::Undecided`], never an unverified path.
 pub fn plan_with(
     checker: &StateChecker,
     map: &PlannerMap,
     arm_maps: &ArmMaps,
     tag: u64,
     req: &PlanRequest,
+    budget: &Budget,
 ) -> PlanOutcome {
-    for (which, q) in [("start", &req.start), ("goal", &req.goal)] {
-        if let Some(o) = limits(checker, which, q) {
-            return o;
-        }
+    let valid = limits(checker, "start", &req.start)
+        .and_then(|()| limits(checker, "goal", &req.goal))
+        .and_then(|()| check_speeds(&req.speeds));
+    if let Err(e) = valid {
+        return PlanOutcome::Invalid(e);
     }
     let cor = Corridor::new(checker, map, req);
     if let Err(e) = Trajectory::new(checker.instrument(), &cor.command(&req.start, &req.goal)) {
-        return PlanOutcome::OutOfLimits {
+        return PlanOutcome::Invalid(MotionError::BadCommand {
             field: e.field,
             message: e.message,
-        };
+        });
     }
     if let Some(r) = blocked(checker, &req.start) {
         return PlanOutcome::StartBlocked(format!("start {r}"));
@@ -278,16 +305,25 @@ pub fn plan_with(
     // the goal's differs.
     match arm::maps_for(checker, map, arm_maps, tag, req) {
         Err(reason) => PlanOutcome::NoPath(reason),
-        Ok((ms, None)) => plan_plane(checker, &ms, req),
-        Ok((ms, Some(mg))) => arm::plan(checker, &ms, &mg, req),
+        Ok((ms, None)) => plan_plane(checker, &ms, req, budget),
+        Ok((ms, Some(mg))) => arm::plan(checker, &ms, &mg, req, budget),
     }
 }
 
 /// Plans start -> goal in one plane map (the off-plane arm at the map's value; start and goal
-/// checked by [`plan_with`]).
-fn plan_plane(checker: &StateChecker, map: &PlannerMap, req: &PlanRequest) -> PlanOutcome {
+/// checked by [`plan_with`]), within `budget`.
+fn plan_plane(
+    checker: &StateChecker,
+    map: &PlannerMap,
+    req: &PlanRequest,
+    budget: &Budget,
+) -> PlanOutcome {
     let cor = Corridor::new(checker, map, req);
-    let ctx = Ctx { checker, cor };
+    let ctx = Ctx {
+        checker,
+        cor,
+        budget,
+    };
     let cor = &ctx.cor;
     let required = checker.instrument().params.cspace.min_clearance_deg;
     let (s, g) = (map.plane_of(&req.start), map.plane_of(&req.goal));
@@ -297,6 +333,9 @@ fn plan_plane(checker: &StateChecker, map: &PlannerMap, req: &PlanRequest) -> Pl
 
     // 1. The direct move, if it is safe and its driven trace keeps the plane clearance.
     let direct = ctx.sweep(&req.start, &req.goal);
+    if let Some(out) = ctx.stopped() {
+        return out;
+    }
     if direct.safe() && req.strategy == Strategy::Shortest {
         if let Some(t) = cor.trace_poses(&req.start, &req.goal) {
             if cor.trace_keeps(&t, end_need(s, g)) {
@@ -349,11 +388,19 @@ fn plan_plane(checker: &StateChecker, map: &PlannerMap, req: &PlanRequest) -> Pl
         tiers.iter().find_map(|ok| {
             candidates
                 .iter()
-                .find(|n| ok(at(n)) && ctx.verify(p, at(n), 2, &mut Vec::new()))
+                .find(|n| {
+                    ok(at(n))
+                        && ctx.budget.stopped().is_none()
+                        && ctx.verify(p, at(n), 2, &mut Vec::new())
+                })
                 .copied()
         })
     };
-    let (Some(entry), Some(exit)) = (retract(s), retract(g)) else {
+    let (entry, exit) = (retract(s), retract(g));
+    if let Some(out) = ctx.stopped() {
+        return out;
+    }
+    let (Some(entry), Some(exit)) = (entry, exit) else {
         return PlanOutcome::NoPath(
             "the road map cannot be reached from the start or the goal by a verified move".into(),
         );
@@ -417,6 +464,9 @@ fn plan_plane(checker: &StateChecker, map: &PlannerMap, req: &PlanRequest) -> Pl
     let start_plane = cor.pose(s);
     if start_plane != req.start {
         let v = ctx.sweep(&req.start, &start_plane);
+        if let Some(out) = ctx.stopped() {
+            return out;
+        }
         if !v.safe() {
             return PlanOutcome::NoPath(format!(
                 "cannot move into the planning plane: {}",
@@ -427,6 +477,9 @@ fn plan_plane(checker: &StateChecker, map: &PlannerMap, req: &PlanRequest) -> Pl
     }
     for w in pts.windows(2) {
         if !ctx.verify(w[0], w[1], MAX_SPLIT_DEPTH, &mut verified) {
+            if let Some(out) = ctx.stopped() {
+                return out;
+            }
             return PlanOutcome::NoPath(format!(
                 "the road-map path from ({:.2}, {:.2}) to ({:.2}, {:.2}) deg fails the sweep check (map older than the obstacles?)",
                 w[0][0], w[0][1], w[1][0], w[1][1]
@@ -436,6 +489,9 @@ fn plan_plane(checker: &StateChecker, map: &PlannerMap, req: &PlanRequest) -> Pl
     let goal_plane = cor.pose(g);
     if goal_plane != req.goal {
         let v = ctx.sweep(&goal_plane, &req.goal);
+        if let Some(out) = ctx.stopped() {
+            return out;
+        }
         if !v.safe() {
             return PlanOutcome::NoPath(format!(
                 "cannot move from the planning plane to the goal: {}",

@@ -18,8 +18,10 @@ use crate::engine::Guard;
 use metrics::{Metrics, MetricsLayer};
 use settings::{ServeError, ServeSettings};
 
-/// Largest request accepted, bytes.
-pub const MAX_REQUEST_BYTES: usize = 4 * 1024 * 1024;
+/// Largest request accepted, bytes (per method: [`crate::api::admission::byte_limit`]).
+pub const MAX_REQUEST_BYTES: usize = crate::api::admission::HEAVY_BYTES;
+/// Heavy calls that wait for a slot (beyond those running) before more are shed.
+pub const HEAVY_QUEUE: usize = 32;
 /// Concurrent requests per connection.
 pub const CONCURRENCY_PER_CONNECTION: usize = 256;
 
@@ -213,8 +215,22 @@ pub async fn serve_with(
         .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
         .build_v1alpha()
         .map_err(|e| e.to_string())?;
-    let svc = GuardServiceServer::new(Service::new(guard, auth, metrics.clone()))
-        .max_decoding_message_size(MAX_REQUEST_BYTES);
+    let pool = Arc::new(crate::engine::WorkPool::new(0)?);
+    let gates = crate::api::admission::Gates::new(pool.threads(), HEAVY_QUEUE);
+    let stop_pool = pool.clone();
+    let shutdown = async move {
+        shutdown.await;
+        // Running heavy work ends at its next look at the flag: in-flight calls answer now.
+        stop_pool.stop();
+    };
+    let svc = GuardServiceServer::new(Service::new(
+        guard,
+        auth,
+        metrics.clone(),
+        pool,
+        gates.clone(),
+    ))
+    .max_decoding_message_size(MAX_REQUEST_BYTES);
     // One line per RPC: method (span), gRPC status class and latency.
     let trace = tower_http::trace::TraceLayer::new_for_grpc()
         .make_span_with(
@@ -234,6 +250,7 @@ pub async fn serve_with(
     let layers = tower::ServiceBuilder::new()
         .layer(trace)
         .layer(MetricsLayer(metrics))
+        .layer(crate::api::admission::AdmissionLayer(gates))
         .into_inner();
     let mut builder = tonic::transport::Server::builder();
     if let Some(id) = opts.tls {

@@ -71,6 +71,8 @@ pub struct ServeSettings {
     pub tls_key: Option<PathBuf>,
     /// Prometheus text endpoint (`GET /metrics`); `None` = off.
     pub metrics_listen: Option<SocketAddr>,
+    /// Most obstacles the store holds (updates beyond are RESOURCE_EXHAUSTED).
+    pub max_obstacles: usize,
 }
 
 impl Default for ServeSettings {
@@ -86,6 +88,7 @@ impl Default for ServeSettings {
             tls_cert: None,
             tls_key: None,
             metrics_listen: None,
+            max_obstacles: crate::engine::DEFAULT_MAX_OBSTACLES,
         }
     }
 }
@@ -105,6 +108,7 @@ pub struct ServeFile {
     pub tls_cert: Option<PathBuf>,
     pub tls_key: Option<PathBuf>,
     pub metrics_listen: Option<String>,
+    pub max_obstacles: Option<usize>,
 }
 
 /// Command-line overrides.
@@ -143,6 +147,7 @@ pub fn layer(
             s.resolution_deg = Some((r, f.resolution_y_deg.unwrap_or(r)));
         }
         s.rebuild_threads = f.rebuild_threads.unwrap_or(s.rebuild_threads);
+        s.max_obstacles = f.max_obstacles.unwrap_or(s.max_obstacles);
         s.tls_cert = f.tls_cert.or(s.tls_cert);
         s.tls_key = f.tls_key.or(s.tls_key);
         if let Some(l) = f.metrics_listen {
@@ -196,7 +201,8 @@ pub fn layer(
     Ok(s)
 }
 
-/// The token from `token_file`, else `TASGUARD_TOKEN`. Never logged.
+/// The token from `token_file`, else `TASGUARD_TOKEN`. Never logged. An empty (or white-space
+/// only) token file is an error: the operator meant to protect mutations and did not.
 pub fn token(
     s: &ServeSettings,
     env: &dyn Fn(&str) -> Option<String>,
@@ -204,8 +210,16 @@ pub fn token(
     if let Some(f) = &s.token_file {
         let t =
             std::fs::read_to_string(f).map_err(|e| format!("token file {}: {e}", f.display()))?;
-        return Ok(Some(t.trim().to_string()).filter(|t| !t.is_empty()));
+        let t = t.trim();
+        if t.is_empty() {
+            return Err(format!(
+                "token file {} is empty: write the token into it (refusing to start with mutations open)",
+                f.display()
+            ));
+        }
+        return Ok(Some(t.to_string()));
     }
+    // An empty variable is the usual way to unset it: no token.
     Ok(env("TASGUARD_TOKEN")
         .map(|t| t.trim().to_string())
         .filter(|t| !t.is_empty()))
@@ -260,6 +274,7 @@ pub fn guard_settings(s: &ServeSettings, params: &InstrumentParams) -> GuardSett
         gs.resolution_deg = r;
     }
     gs.rebuild_threads = s.rebuild_threads;
+    gs.max_obstacles = s.max_obstacles;
     gs
 }
 

@@ -7,6 +7,8 @@
 mod common;
 
 mod architecture;
+mod bounds;
+mod bounds_e2e;
 mod cli;
 mod collision_scenarios;
 mod console_e2e;

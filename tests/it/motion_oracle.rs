@@ -64,6 +64,8 @@ fn run_case(c: &Case, tally: &mut Tally) -> Result<(), TestCaseError> {
             );
         }
         Outcome::Safe => tally.safe += 1,
+        // The default budget must decide every ordinary move.
+        Outcome::Undecided => prop_assert!(false, "undecided: {}", v.reason),
     }
     let fastest = traj
         .max_speed_rad()

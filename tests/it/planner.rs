@@ -96,7 +96,7 @@ fn blocked_ends_are_named() {
         &PlanRequest::new(free, free.with(Axis::A2, 200.0)),
     );
     assert!(
-        matches!(out, PlanOutcome::OutOfLimits { ref field, .. } if field == "goal.a2"),
+        matches!(out, PlanOutcome::Invalid(ref e) if e.field() == "goal.a2"),
         "{out:?}"
     );
 }

@@ -89,7 +89,7 @@ fn the_arm_moves_where_its_sweep_is_free() {
     );
     let arm_maps = ArmMaps::new(4);
     let req = PlanRequest::new(start, goal);
-    let out = tasguard::planner::plan_with(&checker, &map, &arm_maps, 7, &req);
+    let out = tasguard::planner::plan_with(&checker, &map, &arm_maps, 7, &req, &Default::default());
     let PlanOutcome::Found(p) = &out else {
         panic!("expected a path, got {out:?}");
     };
@@ -131,7 +131,7 @@ fn the_arm_moves_where_its_sweep_is_free() {
     assert!(!p.direct);
 
     // The same question again uses the cached maps (no new entry), same answer.
-    let again = tasguard::planner::plan_with(&checker, &map, &arm_maps, 7, &req);
+    let again = tasguard::planner::plan_with(&checker, &map, &arm_maps, 7, &req, &Default::default());
     assert_eq!(again, out);
     assert_eq!(arm_maps.len(), 2);
     // And `plan` (maps for this call only) agrees.
@@ -197,7 +197,7 @@ fn same_arm_value_off_the_main_map_plans_on_a_map_at_that_value() {
     let map = PlannerMap::build(&checker, 1.0, 1.0).unwrap();
     let arm_maps = ArmMaps::new(4);
     let req = PlanRequest::new(pose(40.0, -90.0), pose(-40.0, -90.0));
-    let out = tasguard::planner::plan_with(&checker, &map, &arm_maps, 0, &req);
+    let out = tasguard::planner::plan_with(&checker, &map, &arm_maps, 0, &req, &Default::default());
     let p = out.found().unwrap_or_else(|| panic!("{out:?}"));
     assert!(p.waypoints.iter().all(|q| q.get(Axis::A6) == -90.0));
     assert!(p.direct, "the plane at a6 = -90 is free: {:?}", p.waypoints);

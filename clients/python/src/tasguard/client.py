@@ -26,9 +26,10 @@ _STRATEGIES = {"shortest": pb.STRATEGY_SHORTEST, "clearance": pb.STRATEGY_CLEARA
 _EXPORTS = {None: pb.EXPORT_FORMAT_UNSPECIFIED, "nicos": pb.EXPORT_FORMAT_NICOS, "nomad": pb.EXPORT_FORMAT_NOMAD,
             "sics": pb.EXPORT_FORMAT_SICS, "csv": pb.EXPORT_FORMAT_CSV}
 _OUTCOMES = {pb.OUTCOME_SAFE: "safe", pb.OUTCOME_CONTACT: "contact",
-             pb.OUTCOME_START_IN_COLLISION: "start_in_collision"}
+             pb.OUTCOME_START_IN_COLLISION: "start_in_collision", pb.OUTCOME_UNDECIDED: "undecided"}
 _PLAN_OUTCOMES = {pb.PLAN_OUTCOME_FOUND: "found", pb.PLAN_OUTCOME_START_BLOCKED: "start_blocked",
-                  pb.PLAN_OUTCOME_GOAL_BLOCKED: "goal_blocked", pb.PLAN_OUTCOME_NO_PATH: "no_path"}
+                  pb.PLAN_OUTCOME_GOAL_BLOCKED: "goal_blocked", pb.PLAN_OUTCOME_NO_PATH: "no_path",
+                  pb.PLAN_OUTCOME_UNDECIDED: "undecided"}
 _REBUILD = {pb.REBUILD_STATE_IDLE: "idle", pb.REBUILD_STATE_BUILDING: "building", pb.REBUILD_STATE_FAILED: "failed"}
 _SHAPES = ("box", "cylinder", "sphere", "capsule")
 _VEC_KEYS = {"box": ("center", "size"), "cylinder": ("base",), "sphere": ("center",), "capsule": ("a", "b")}

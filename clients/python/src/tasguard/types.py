@@ -27,7 +27,7 @@ class Contact:
 @dataclass(frozen=True)
 class Verdict:
     safe: bool
-    outcome: str  # "safe" | "contact" | "start_in_collision" | "unspecified"
+    outcome: str  # "safe" | "contact" | "start_in_collision" | "undecided" | "unspecified"
     reason: str
     contact: Optional[Contact]
     min_clearance_m: float

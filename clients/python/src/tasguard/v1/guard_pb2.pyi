@@ -20,6 +20,7 @@ class Outcome(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     OUTCOME_SAFE: _ClassVar[Outcome]
     OUTCOME_CONTACT: _ClassVar[Outcome]
     OUTCOME_START_IN_COLLISION: _ClassVar[Outcome]
+    OUTCOME_UNDECIDED: _ClassVar[Outcome]
 
 class Strategy(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     __slots__ = ()
@@ -42,6 +43,7 @@ class PlanOutcome(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     PLAN_OUTCOME_START_BLOCKED: _ClassVar[PlanOutcome]
     PLAN_OUTCOME_GOAL_BLOCKED: _ClassVar[PlanOutcome]
     PLAN_OUTCOME_NO_PATH: _ClassVar[PlanOutcome]
+    PLAN_OUTCOME_UNDECIDED: _ClassVar[PlanOutcome]
 
 class RebuildState(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     __slots__ = ()
@@ -74,6 +76,7 @@ OUTCOME_UNSPECIFIED: Outcome
 OUTCOME_SAFE: Outcome
 OUTCOME_CONTACT: Outcome
 OUTCOME_START_IN_COLLISION: Outcome
+OUTCOME_UNDECIDED: Outcome
 STRATEGY_UNSPECIFIED: Strategy
 STRATEGY_SHORTEST: Strategy
 STRATEGY_CLEARANCE: Strategy
@@ -87,6 +90,7 @@ PLAN_OUTCOME_FOUND: PlanOutcome
 PLAN_OUTCOME_START_BLOCKED: PlanOutcome
 PLAN_OUTCOME_GOAL_BLOCKED: PlanOutcome
 PLAN_OUTCOME_NO_PATH: PlanOutcome
+PLAN_OUTCOME_UNDECIDED: PlanOutcome
 REBUILD_STATE_UNSPECIFIED: RebuildState
 REBUILD_STATE_IDLE: RebuildState
 REBUILD_STATE_BUILDING: RebuildState
