@@ -121,7 +121,9 @@ impl Gates {
     }
 }
 
-/// The `grpc-timeout` of a request as a deadline (`None` when absent or malformed).
+/// The `grpc-timeout` of a request as the deadline for its work (`None` when absent or
+/// malformed): 90% of the timeout, so that an answer (an undecided verdict, a shed call)
+/// still reaches the client in time.
 pub fn deadline_of(headers: &http::HeaderMap) -> Option<Instant> {
     let v = headers.get("grpc-timeout")?.to_str().ok()?;
     let (num, unit) = v.split_at(v.len().checked_sub(1)?);
@@ -135,7 +137,7 @@ pub fn deadline_of(headers: &http::HeaderMap) -> Option<Instant> {
         "n" => Duration::from_nanos(n),
         _ => return None,
     };
-    Instant::now().checked_add(d)
+    Instant::now().checked_add(d.saturating_sub(d / 10))
 }
 
 /// The tower layer.
@@ -228,7 +230,7 @@ mod tests {
         h.insert("grpc-timeout", "250m".parse().unwrap());
         let d = deadline_of(&h).unwrap();
         let left = d - Instant::now();
-        assert!(left <= Duration::from_millis(250) && left > Duration::from_millis(100));
+        assert!(left <= Duration::from_millis(225) && left > Duration::from_millis(100));
         h.insert("grpc-timeout", "x".parse().unwrap());
         assert!(deadline_of(&h).is_none());
     }

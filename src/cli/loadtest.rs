@@ -73,6 +73,16 @@ pub struct LoadtestArgs {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Also run this many hostile clients (worst-case requests, one connection each) for
+    /// the whole run, unmeasured but tallied (see `src/cli/hostile.rs`).
+    #[arg(long, default_value_t = 0)]
+    pub hostile: usize,
+    /// Also measure health checks (`""`) on their own connection.
+    #[arg(long)]
+    pub health: bool,
+    /// Sample this process' resident memory (the daemon, on the same machine).
+    #[arg(long)]
+    pub daemon_pid: Option<u32>,
 }
 
 /// SplitMix64: a seeded, reproducible stream for the request mix.
@@ -202,7 +212,7 @@ fn plan_name(o: i32) -> &'static str {
     }
 }
 
-fn code(s: &tonic::Status) -> String {
+pub(super) fn code(s: &tonic::Status) -> String {
     crate::server::metrics::code_name(s.code()).to_string()
 }
 
@@ -421,6 +431,7 @@ pub fn run_loadtest(a: LoadtestArgs) -> Result<i32, Failure> {
         .enable_all()
         .build()
         .map_err(|e| Failure::input("loadtest", e.to_string()))?;
+    let (n_hostile, want_health, daemon_pid) = (a.hostile, a.health, a.daemon_pid);
     let (rpc, seed, warmup, duration, target, rate) = (
         a.rpc,
         a.seed,
@@ -476,6 +487,35 @@ pub fn run_loadtest(a: LoadtestArgs) -> Result<i32, Failure> {
                 tokio::spawn(worker(c, reqs.clone(), w * 61, period, measure_from, until))
             });
         }
+        let hostile_reqs = std::sync::Arc::new(super::hostile::requests());
+        let mut hostile = Vec::new();
+        for h in 0..n_hostile {
+            let ch = endpoint
+                .connect()
+                .await
+                .map_err(|e| Failure::input("target", e.to_string()))?;
+            let c = GuardServiceClient::new(ch).max_encoding_message_size(8 << 20);
+            hostile.push(tokio::spawn(super::hostile::worker(
+                c,
+                hostile_reqs.clone(),
+                h,
+                until,
+            )));
+        }
+        let health = if want_health {
+            let ch = endpoint
+                .connect()
+                .await
+                .map_err(|e| Failure::input("target", e.to_string()))?;
+            Some(tokio::spawn(super::hostile::health(
+                ch,
+                measure_from,
+                until,
+            )))
+        } else {
+            None
+        };
+        let rss = daemon_pid.map(|pid| tokio::spawn(super::hostile::rss_sampler(pid, until)));
         let watchers: Vec<_> = (0..monitors)
             .map(|k| {
                 let start =
@@ -504,9 +544,59 @@ pub fn run_loadtest(a: LoadtestArgs) -> Result<i32, Failure> {
             );
         }
         let measured = until.min(Instant::now()) - measure_from.min(until);
-        Ok::<_, Failure>((all, measured.as_secs_f64(), generated, dropped, watched))
+        let mut extra = serde_json::Map::new();
+        if n_hostile > 0 {
+            let mut by: BTreeMap<String, BTreeMap<String, u64>> = BTreeMap::new();
+            for h in hostile {
+                let t = h
+                    .await
+                    .map_err(|e| Failure::input("loadtest", e.to_string()))?;
+                for (k, codes) in t.by_request {
+                    for (c, n) in codes {
+                        *by.entry(k.clone()).or_default().entry(c).or_default() += n;
+                    }
+                }
+            }
+            extra.insert(
+                "hostile".into(),
+                json!({"clients": n_hostile, "answers": by}),
+            );
+        }
+        if let Some(h) = health {
+            let (mut lat, errors) = h
+                .await
+                .map_err(|e| Failure::input("loadtest", e.to_string()))?;
+            lat.sort_unstable();
+            extra.insert(
+                "health".into(),
+                json!({
+                    "calls": lat.len(),
+                    "errors_by_code": errors,
+                    "latency_ms": {"p50": quantile_ms(&lat, 0.5), "p99": quantile_ms(&lat, 0.99),
+                                   "max": lat.last().map_or(0.0, |d| d.as_secs_f64() * 1e3)},
+                }),
+            );
+        }
+        if let (Some(r), Some(pid)) = (rss, daemon_pid) {
+            let sampled = r
+                .await
+                .map_err(|e| Failure::input("loadtest", e.to_string()))?;
+            let peak = super::hostile::rss_mib(pid).map(|(_, hwm)| hwm);
+            extra.insert(
+                "daemon_rss_mib".into(),
+                json!({"max_sampled": sampled, "peak_vmhwm": peak}),
+            );
+        }
+        Ok::<_, Failure>((
+            all,
+            measured.as_secs_f64(),
+            generated,
+            dropped,
+            watched,
+            extra,
+        ))
     })?;
-    let (mut tally, measured_s, generated, dropped, watched) = report;
+    let (mut tally, measured_s, generated, dropped, watched, extra) = report;
     let monitor_errors = watched.errors.len();
     tally.latencies.sort_unstable();
     let n = tally.latencies.len();
@@ -542,6 +632,9 @@ pub fn run_loadtest(a: LoadtestArgs) -> Result<i32, Failure> {
     });
     if monitors > 0 {
         out["monitor"] = super::loadtest_monitor::report(watched, monitors, monitor_rate);
+    }
+    if let Some(o) = out.as_object_mut() {
+        o.extend(extra);
     }
     if a.json {
         println!("{out}");

@@ -9,6 +9,7 @@ mod angles;
 mod args;
 mod check;
 mod cspace;
+mod hostile;
 mod import;
 mod loadtest;
 mod loadtest_monitor;

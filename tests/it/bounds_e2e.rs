@@ -236,9 +236,9 @@ async fn field_paths_name_what_the_user_sent() {
 
 /// A raw-bytes codec, to send what no generated client would.
 #[derive(Default)]
-struct Raw;
-struct RawEnc;
-struct RawDec;
+pub(crate) struct Raw;
+pub(crate) struct RawEnc;
+pub(crate) struct RawDec;
 impl tonic::codec::Codec for Raw {
     type Encode = Vec<u8>;
     type Decode = Vec<u8>;
@@ -284,13 +284,31 @@ async fn raw_call(d: &Daemon, method: &str, body: Vec<u8>) -> Result<Vec<u8>, to
         .connect()
         .await
         .unwrap();
-    let mut g = tonic::client::Grpc::new(ch).max_encoding_message_size(64 << 20);
-    g.ready().await.unwrap();
+    raw_call_on(&ch, method, body, None).await
+}
+
+/// Sends `body` as the message of `method` (5 s deadline), with a bearer token if given.
+pub(crate) async fn raw_call_on(
+    ch: &Channel,
+    method: &str,
+    body: Vec<u8>,
+    token: Option<&str>,
+) -> Result<Vec<u8>, tonic::Status> {
+    let mut g = tonic::client::Grpc::new(ch.clone())
+        .max_encoding_message_size(64 << 20)
+        .max_decoding_message_size(64 << 20);
+    g.ready()
+        .await
+        .map_err(|e| tonic::Status::unavailable(e.to_string()))?;
     let path =
         http::uri::PathAndQuery::try_from(format!("/tasguard.v1.GuardService/{method}")).unwrap();
-    g.unary(tonic::Request::new(body), path, Raw)
-        .await
-        .map(|r| r.into_inner())
+    let mut r = tonic::Request::new(body);
+    r.set_timeout(Duration::from_secs(5));
+    if let Some(t) = token {
+        r.metadata_mut()
+            .insert("authorization", format!("Bearer {t}").parse().unwrap());
+    }
+    g.unary(r, path, Raw).await.map(|r| r.into_inner())
 }
 
 /// Defect 6: malformed protobuf answered INTERNAL, a request over 4 MiB OUT_OF_RANGE. Now

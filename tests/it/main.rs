@@ -17,6 +17,7 @@ mod crash;
 mod cspace_grid;
 mod engine;
 mod evaluate;
+mod fuzz;
 mod monitor_e2e;
 mod monitor_property;
 mod monitor_scenarios;
