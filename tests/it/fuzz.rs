@@ -197,7 +197,12 @@ fn mutate(m: &mut Mix, b: &[u8], depth: u32) -> Vec<u8> {
         // A long list: one field repeated.
         let k = m.below(fields.len());
         let f = fields[k].clone();
-        let n = [2, 20, 2000, 12_000][m.below(4)];
+        // Long lists at the top level only: nested repetition multiplies.
+        let n = if depth == 0 {
+            [2, 20, 2000, 12_000][m.below(4)]
+        } else {
+            [2, 20][m.below(2)]
+        };
         fields.extend(std::iter::repeat_n(f, n));
     }
     if !fields.is_empty() && m.chance(0.15) {
