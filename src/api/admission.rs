@@ -12,7 +12,8 @@
 //! - Each call's message is read here up to its method's byte limit ([`byte_limit`]); a
 //!   larger one is refused with RESOURCE_EXHAUSTED before it is decoded.
 //!
-//! Health and reflection pass untouched: health must answer while the guard is busy.
+//! Health and reflection pass untouched (health must answer while the guard is busy), and
+//! so does the bidirectional `MonitorMotion` stream.
 
 use std::future::Future;
 use std::pin::Pin;
@@ -43,8 +44,11 @@ pub enum Class {
     Light,
 }
 
+/// The unary-request method of the service a path names. Streaming requests
+/// (`MonitorMotion`, bidirectional) pass untouched: their bodies never end, and each of their
+/// messages is small and answered at once.
 fn method(path: &str) -> Option<&str> {
-    path.strip_prefix(SERVICE)
+    path.strip_prefix(SERVICE).filter(|m| *m != "MonitorMotion")
 }
 
 /// The gate of a method of the service.
