@@ -10,11 +10,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         out.join("tasguard_descriptor.bin"),
         prost::Message::encode_to_vec(&fds),
     )?;
+    // `prost::Name` on every message: the codec counts a request's lists by its schema
+    // (src/api/wire.rs) before it decodes.
+    let mut config = prost_build::Config::new();
+    config.enable_type_names();
     tonic_prost_build::configure()
         .build_server(true)
         .build_client(true)
         // Malformed messages are INVALID_ARGUMENT (src/api/codec.rs), not prost's INTERNAL.
         .codec_path("crate::api::codec::GuardCodec")
-        .compile_fds(fds)?;
+        .compile_fds_with_config(fds, config)?;
     Ok(())
 }

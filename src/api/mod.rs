@@ -17,6 +17,7 @@ pub mod monitor;
 pub mod scene;
 pub mod service;
 pub mod status;
+pub mod wire;
 
 pub use service::Service;
 

@@ -263,6 +263,43 @@ mod tests {
         Body::from_params(&p, false, "b").unwrap()
     }
 
+    /// The case where GJK stopped 1.4e-5 m high: a sphere above a cylinder's top rim. The
+    /// exact distance, worked by hand: centres (0.937237, 1.763369, 1.603464) and axis at
+    /// (0.252212, 1.901020), top at z = 1.477572; radial gap 0.698718 - 0.376664, height
+    /// gap 0.125892, minus the sphere's radius 0.144429: 0.2013562.
+    #[test]
+    fn sphere_near_a_cylinder_rim() {
+        let a = body(
+            2,
+            [
+                -0.16266333248434536,
+                -0.28491523628435556,
+                1.603463912213134,
+            ],
+            [0.28885830341202423, 0.05, 0.05],
+            0.0,
+        );
+        let b = body(
+            1,
+            [0.815311227044786, -1.4169095021052407, 0.2856590403069612],
+            [0.7533285990550957, 0.05, 1.1919127406444743],
+            0.0,
+        );
+        let frame = |yaw: f64, x: f64, y: f64| {
+            Iso::from_parts(
+                Vector::new(x, y, 0.0),
+                Rotation::from_rotation_z(yaw.to_radians()),
+            )
+        };
+        let pa = frame(-142.82504924983436, 0.979788419490287, 1.4380611571475177);
+        let pb = frame(-127.40142914139942, 1.8730208261282242, 1.6880776638515942);
+        let closed = distance(
+            &a.upright.unwrap().place(&pa),
+            &b.upright.unwrap().place(&pb),
+        );
+        assert!((closed - 0.201_356_200_686_5).abs() < 1e-12, "{closed}");
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(3000))]
         /// Closed forms agree with parry's GJK on random upright shapes in random frames.
@@ -279,8 +316,12 @@ mod tests {
             let (pa, pb) = (frame(fa), frame(fb));
             let gjk = shape_distance(&(pa * a.local), &a.shape, &(pb * b.local), &b.shape);
             let closed = distance(&a.upright.unwrap().place(&pa), &b.upright.unwrap().place(&pb));
-            // GJK stops within ~1e-6 m on curved shapes; boxes agree to round-off.
-            prop_assert!((gjk - closed).abs() < 1e-5, "gjk {gjk} closed {closed}");
+            // GJK's distance is that of points on the two shapes, so never below the exact
+            // one (round-off aside); between two curved surfaces (a sphere near a cylinder's
+            // rim) it stops up to ~1.5e-5 m above it (the saved case: exact 0.2013562 by
+            // hand, `sphere_near_a_cylinder_rim`). Boxes agree to round-off.
+            prop_assert!(closed <= gjk + 1e-9, "gjk {gjk} closed {closed}");
+            prop_assert!(gjk - closed < 1e-4, "gjk {gjk} closed {closed}");
         }
     }
 }

@@ -22,8 +22,19 @@ use settings::{ServeError, ServeSettings};
 pub const MAX_REQUEST_BYTES: usize = crate::api::admission::HEAVY_BYTES;
 /// Heavy calls that wait for a slot (beyond those running) before more are shed.
 pub const HEAVY_QUEUE: usize = 32;
-/// Concurrent requests per connection.
+/// Concurrent requests (HTTP/2 streams) per connection.
 pub const CONCURRENCY_PER_CONNECTION: usize = 256;
+/// HTTP/2 flow control: bytes a stream may send before its request is read. A call waiting
+/// for a heavy slot is not read; were the connection's window smaller than all its streams'
+/// windows, waiting calls would fill it and stall the running call on the same connection
+/// (head-of-line) until they timed out. So each stream gets a small window and the
+/// connection room for all of them: unread requests hold at most 64 KiB each.
+pub const STREAM_WINDOW: u32 = 64 * 1024;
+pub const CONNECTION_WINDOW: u32 = STREAM_WINDOW * CONCURRENCY_PER_CONNECTION as u32;
+/// After the shutdown signal, how long open connections may take to finish their calls
+/// (running heavy work is cancelled at once and answers within milliseconds); the rest are
+/// dropped, so the daemon exits within this plus the engine's stop.
+pub const SHUTDOWN_GRACE: Duration = Duration::from_secs(3);
 
 /// The daemon: reads the token and the instrument file, refuses a non-loopback listener
 /// without a token, opens the guard on the data directory, binds the metrics endpoint if
@@ -218,10 +229,20 @@ pub async fn serve_with(
     let pool = Arc::new(crate::engine::WorkPool::new(0)?);
     let gates = crate::api::admission::Gates::new(pool.threads(), HEAVY_QUEUE);
     let stop_pool = pool.clone();
+    let (stopping_tx, stopping_rx) = tokio::sync::oneshot::channel::<()>();
     let shutdown = async move {
         shutdown.await;
         // Running heavy work ends at its next look at the flag: in-flight calls answer now.
         stop_pool.stop();
+        let _ = stopping_tx.send(());
+    };
+    // Graceful shutdown waits for every connection to close; one that never speaks HTTP/2
+    // (or stalls mid-request) would hold it for ever. Past the grace period, the rest drop.
+    let grace = async move {
+        match stopping_rx.await {
+            Ok(()) => tokio::time::sleep(SHUTDOWN_GRACE).await,
+            Err(_) => std::future::pending().await,
+        }
     };
     let svc = GuardServiceServer::new(Service::new(
         guard,
@@ -268,18 +289,27 @@ pub async fn serve_with(
         .add_service(reflection_v1alpha)
         .add_service(tower::Layer::layer(&web, svc));
     let routes = console::with_console(routes.routes());
-    let result = builder
+    let serve = builder
         .accept_http1(true)
         .concurrency_limit_per_connection(CONCURRENCY_PER_CONNECTION)
+        .max_concurrent_streams(CONCURRENCY_PER_CONNECTION as u32)
+        .initial_stream_window_size(STREAM_WINDOW)
+        .initial_connection_window_size(CONNECTION_WINDOW)
         .layer(layers)
         .add_routes(routes)
         .serve_with_incoming_shutdown(
             // TCP_NODELAY: without it small responses wait for delayed ACKs (~40 ms).
             tonic::transport::server::TcpIncoming::from(listener).with_nodelay(Some(true)),
             shutdown,
-        )
-        .await
-        .map_err(|e| e.to_string());
+        );
+    let result = tokio::select! {
+        r = serve => r.map_err(|e| e.to_string()),
+        () = grace => {
+            tracing::warn!(grace_s = SHUTDOWN_GRACE.as_secs_f64(),
+                "shutting down: connections still open after the grace period are dropped");
+            Ok(())
+        }
+    };
     health_task.abort();
     if let Some(t) = watchdog_task {
         t.abort();

@@ -8,6 +8,7 @@ mod common;
 
 mod architecture;
 mod bounds;
+mod bounds_daemon;
 mod bounds_e2e;
 mod cli;
 mod collision_scenarios;

@@ -11,9 +11,9 @@ use std::time::{Duration, Instant};
 use tasguard::api::pb::{self, guard_service_client::GuardServiceClient};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 
-struct Daemon {
-    child: Child,
-    port: u16,
+pub(crate) struct Daemon {
+    pub(crate) child: Child,
+    pub(crate) port: u16,
     _dir: tempfile::TempDir,
 }
 
@@ -25,7 +25,7 @@ impl Drop for Daemon {
 }
 
 /// `tasguard serve` on a free port with a coarse map, a temporary data dir and `extra` flags.
-fn spawn(extra: &[&str], env: &[(&str, &str)]) -> Daemon {
+pub(crate) fn spawn(extra: &[&str], env: &[(&str, &str)]) -> Daemon {
     let dir = tempfile::tempdir().unwrap();
     let config = dir.path().join("tasguard.toml");
     std::fs::write(&config, "resolution_deg = 2.0\n").unwrap();
@@ -57,7 +57,7 @@ fn spawn(extra: &[&str], env: &[(&str, &str)]) -> Daemon {
 }
 
 /// Connects and waits until the daemon reports a serving road map.
-async fn serving(port: u16) -> GuardServiceClient<tonic::transport::Channel> {
+pub(crate) async fn serving(port: u16) -> GuardServiceClient<tonic::transport::Channel> {
     let until = Instant::now() + Duration::from_secs(90);
     loop {
         if let Ok(mut c) = GuardServiceClient::connect(format!("http://127.0.0.1:{port}")).await {
