@@ -457,7 +457,10 @@ fn plan_plane(
         strategy: req.strategy,
         slack_deg: cor.slack_deg,
     };
-    let pts = route::shorten(cor, &pts, &chord, need);
+    let pts = route::shorten(cor, &pts, &chord, need, &|| ctx.budget.stopped().is_some());
+    if let Some(out) = ctx.stopped() {
+        return out;
+    }
 
     // 6. Verify every segment in the motor mode (start and goal poses exactly as given).
     let mut verified: Vec<(Pose, Verdict)> = Vec::new();

@@ -50,8 +50,15 @@ impl Need {
 }
 
 /// The waypoints (plane points, first and last as given) for `pts`, where `chord[k]` is the
-/// chord clearance of pts[k] → pts[k + 1].
-pub fn shorten(cor: &Corridor<'_>, pts: &[[f64; 2]], chord: &[f64], need: Need) -> Vec<[f64; 2]> {
+/// chord clearance of pts[k] → pts[k + 1]. When `stop()` says so (the plan's work budget ran
+/// out), the rest of the road-map path is kept as it is; the caller then answers undecided.
+pub fn shorten(
+    cor: &Corridor<'_>,
+    pts: &[[f64; 2]],
+    chord: &[f64],
+    need: Need,
+    stop: &dyn Fn() -> bool,
+) -> Vec<[f64; 2]> {
     let n = pts.len();
     debug_assert_eq!(chord.len() + 1, n);
     let pace = cor.pace();
@@ -65,6 +72,10 @@ pub fn shorten(cor: &Corridor<'_>, pts: &[[f64; 2]], chord: &[f64], need: Need) 
     let mut i = 0;
     let mut mins = Vec::with_capacity(n);
     while i + 1 < n {
+        if stop() {
+            out.extend_from_slice(&pts[i + 1..]);
+            break;
+        }
         // mins[j - i - 1] = m(i, j)
         mins.clear();
         let mut m = f64::INFINITY;
