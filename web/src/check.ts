@@ -70,7 +70,13 @@ export async function check(): Promise<void> {
       emit("check");
       emit("scene");
     }
-    const label = v.safe ? "SAFE" : v.outcome === Outcome.START_IN_COLLISION ? "START IN COLLISION" : "CONTACT";
+    const label = v.safe
+      ? "SAFE"
+      : v.outcome === Outcome.START_IN_COLLISION
+        ? "START IN COLLISION"
+        : v.outcome === Outcome.UNDECIDED
+          ? "UNDECIDED (NOT SAFE)"
+          : "CONTACT";
     fill(
       el,
       h("div", { class: "result-head" }, h("span", { id: "check-verdict", class: `pill ${v.safe ? "ok" : "bad"}` }, label)),

@@ -108,6 +108,7 @@ const OUTCOMES: Record<number, string> = {
   [PlanOutcome.START_BLOCKED]: "start blocked",
   [PlanOutcome.GOAL_BLOCKED]: "goal blocked",
   [PlanOutcome.NO_PATH]: "no path",
+  [PlanOutcome.UNDECIDED]: "undecided: stopped before a verified path",
 };
 
 function render(): void {
