@@ -179,7 +179,14 @@ fn planner_refuses_bad_speeds_like_the_check() {
 #[test]
 fn planner_stops_within_its_budget() {
     let (c, m) = map();
-    let out = plan_with(&c, &m, &ArmMaps::new(2), 0, &plan_req(None), &Budget::new(2, 2));
+    let out = plan_with(
+        &c,
+        &m,
+        &ArmMaps::new(2),
+        0,
+        &plan_req(None),
+        &Budget::new(2, 2),
+    );
     assert!(matches!(out, PlanOutcome::Undecided(_)), "{out:?}");
     assert!(out.found().is_none());
     let flag = Arc::new(AtomicBool::new(true));

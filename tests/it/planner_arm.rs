@@ -131,7 +131,8 @@ fn the_arm_moves_where_its_sweep_is_free() {
     assert!(!p.direct);
 
     // The same question again uses the cached maps (no new entry), same answer.
-    let again = tasguard::planner::plan_with(&checker, &map, &arm_maps, 7, &req, &Default::default());
+    let again =
+        tasguard::planner::plan_with(&checker, &map, &arm_maps, 7, &req, &Default::default());
     assert_eq!(again, out);
     assert_eq!(arm_maps.len(), 2);
     // And `plan` (maps for this call only) agrees.
