@@ -13,6 +13,7 @@ import sys
 import time
 from typing import Any, Dict, List, Optional
 
+from . import vocab
 from .client import AXES, GuardClient
 from .errors import GuardError, InvalidArgument, Unreachable
 from .types import to_jsonable
@@ -322,15 +323,15 @@ def build_parser() -> argparse.ArgumentParser:
     ck = add("check", help="validate one drive command (exit 1 if refused)")
     ck.add_argument("--from", dest="from_", required=True, help="start, e.g. a2=90,a4=-90")
     ck.add_argument("--to", required=True, help="target, e.g. a4=-60")
-    ck.add_argument("--mode", default="simultaneous", choices=["simultaneous", "sequential", "linear"])
+    ck.add_argument("--mode", default="simultaneous", choices=list(vocab.MODES))
     ck.add_argument("--order", help="sequential axis order, e.g. a4,a2")
 
     pl = add("plan", help="plan a verified path (exit 1 if none)")
     pl.add_argument("--from", dest="from_", required=True, help="start angles (a2=..,a4=..) or h=..,k=..,l=..,e=..")
     pl.add_argument("--to", required=True, help="goal angles or h=..,k=..,l=..,e=..")
-    pl.add_argument("--strategy", default="shortest", choices=["shortest", "clearance"])
-    pl.add_argument("--export", choices=["nicos", "nomad", "sics", "csv"], help="print the drive script")
-    pl.add_argument("--mode", choices=["simultaneous", "sequential", "linear"])
+    pl.add_argument("--strategy", default="shortest", choices=list(vocab.STRATEGIES))
+    pl.add_argument("--export", choices=list(vocab.EXPORT_FORMATS), help="print the drive script")
+    pl.add_argument("--mode", choices=list(vocab.MODES))
 
     w = add("watch", help="stream status, obstacle and rebuild events (Ctrl-C ends)")
     w.add_argument("--count", type=int, default=0, help="stop after N events")

@@ -9,6 +9,7 @@ from typing import Any, Dict, Iterable, Iterator, List, Mapping, Optional, Seque
 import grpc
 
 from . import types as t
+from . import vocab
 from .monitor import Monitor
 from .errors import GuardError, InvalidArgument, Unavailable, Unreachable, from_rpc_error
 from .v1 import guard_pb2 as pb
@@ -20,17 +21,9 @@ AXES = ("a1", "a2", "a3", "a4", "a5", "a6")
 HKLE_KEYS = {"h": "h", "k": "k", "l": "l", "energy_mev": "energy_mev", "e": "energy_mev", "E": "energy_mev",
              "energy": "energy_mev"}
 
-_MODES = {"simultaneous": pb.MOTION_MODE_SIMULTANEOUS, "sequential": pb.MOTION_MODE_SEQUENTIAL,
-          "linear": pb.MOTION_MODE_LINEAR}
-_STRATEGIES = {"shortest": pb.STRATEGY_SHORTEST, "clearance": pb.STRATEGY_CLEARANCE}
-_EXPORTS = {None: pb.EXPORT_FORMAT_UNSPECIFIED, "nicos": pb.EXPORT_FORMAT_NICOS, "nomad": pb.EXPORT_FORMAT_NOMAD,
-            "sics": pb.EXPORT_FORMAT_SICS, "csv": pb.EXPORT_FORMAT_CSV}
-_OUTCOMES = {pb.OUTCOME_SAFE: "safe", pb.OUTCOME_CONTACT: "contact",
-             pb.OUTCOME_START_IN_COLLISION: "start_in_collision", pb.OUTCOME_UNDECIDED: "undecided"}
-_PLAN_OUTCOMES = {pb.PLAN_OUTCOME_FOUND: "found", pb.PLAN_OUTCOME_START_BLOCKED: "start_blocked",
-                  pb.PLAN_OUTCOME_GOAL_BLOCKED: "goal_blocked", pb.PLAN_OUTCOME_NO_PATH: "no_path",
-                  pb.PLAN_OUTCOME_UNDECIDED: "undecided"}
-_REBUILD = {pb.REBUILD_STATE_IDLE: "idle", pb.REBUILD_STATE_BUILDING: "building", pb.REBUILD_STATE_FAILED: "failed"}
+_MODES = vocab.MODES
+_STRATEGIES = vocab.STRATEGIES
+_EXPORTS = {None: pb.EXPORT_FORMAT_UNSPECIFIED, **vocab.EXPORT_FORMATS}
 _SHAPES = ("box", "cylinder", "sphere", "capsule")
 _VEC_KEYS = {"box": ("center", "size"), "cylinder": ("base",), "sphere": ("center",), "capsule": ("a", "b")}
 _SCALAR_KEYS = {"box": ("yaw_deg",), "cylinder": ("radius_m", "height_m"), "sphere": ("radius_m",),
@@ -204,7 +197,7 @@ def verdict_from_pb(v: pb.Verdict, versions: pb.Versions) -> t.Verdict:
         c = v.contact
         contact = t.Contact(c.time_s, c.fraction, angles_dict(c.pose), tuple(c.bodies), c.distance_m)
     return t.Verdict(
-        safe=v.safe, outcome=_OUTCOMES.get(v.outcome, "unspecified"), reason=v.reason, contact=contact,
+        safe=v.safe, outcome=vocab.OUTCOMES.get(v.outcome, "unspecified"), reason=v.reason, contact=contact,
         min_clearance_m=v.min_clearance_m, duration_s=v.duration_s,
         last_safe_pose=angles_dict(v.last_safe_pose) if v.HasField("last_safe_pose") else None,
         last_safe_time_s=v.last_safe_time_s, last_safe_fraction=v.last_safe_fraction, tolerance_m=v.tolerance_m,
@@ -215,7 +208,7 @@ def verdict_from_pb(v: pb.Verdict, versions: pb.Versions) -> t.Verdict:
 def status_from_pb(s: pb.GetStatusResponse) -> t.Status:
     return t.Status(
         instrument=s.instrument, serving=s.serving, versions=versions_from_pb(s.versions),
-        roadmap_age_s=s.roadmap_age_s, rebuild_state=_REBUILD.get(s.rebuild_state, "unspecified"),
+        roadmap_age_s=s.roadmap_age_s, rebuild_state=vocab.REBUILD_STATES.get(s.rebuild_state, "unspecified"),
         rebuild_error=s.rebuild_error, last_build_time_s=s.last_build_time_s, obstacle_count=s.obstacle_count,
         build_version=s.build_version,
     )
@@ -278,10 +271,11 @@ def plan_request(start, goal, strategy="shortest", export=None, mode=None, order
     try:
         strat = _STRATEGIES[strategy.lower()] if strategy else pb.STRATEGY_UNSPECIFIED
     except KeyError:
-        raise InvalidArgument(f"strategy: unknown {strategy!r} (use shortest, clearance)", field="strategy") from None
+        raise InvalidArgument(f"strategy: unknown {strategy!r} (use {', '.join(_STRATEGIES)})",
+                              field="strategy") from None
     key = export.lower() if isinstance(export, str) else export
     if key not in _EXPORTS:
-        raise InvalidArgument(f"export_format: unknown {export!r} (use nicos, nomad, sics, csv)",
+        raise InvalidArgument(f"export_format: unknown {export!r} (use {', '.join(vocab.EXPORT_FORMATS)})",
                               field="export_format")
     req = pb.PlanPathRequest(strategy=strat, mode=_mode(mode), order=list(order or ()),
                              export_format=_EXPORTS[key])
@@ -296,7 +290,7 @@ def plan_request(start, goal, strategy="shortest", export=None, mode=None, order
 
 def plan_from_pb(r: pb.PlanPathResponse) -> t.Plan:
     return t.Plan(
-        outcome=_PLAN_OUTCOMES.get(r.outcome, "unspecified"), reason=r.reason,
+        outcome=vocab.PLAN_OUTCOMES.get(r.outcome, "unspecified"), reason=r.reason,
         waypoints=tuple(angles_dict(w) for w in r.waypoints), direct=r.direct, length_deg=r.length_deg,
         travel_time_s=r.travel_time_s, min_clearance_m=r.min_clearance_m, min_clearance_deg=r.min_clearance_deg,
         export_text=r.export_text, versions=versions_from_pb(r.versions),

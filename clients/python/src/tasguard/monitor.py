@@ -23,13 +23,10 @@ from typing import Any, AsyncIterator, Dict, Iterable, Iterator, Mapping, Option
 
 import grpc
 
+from . import vocab
 from .errors import InvalidArgument
 from .v1 import guard_pb2 as pb
 
-_CAUSES = {pb.STOP_CAUSE_UNSPECIFIED: "", pb.STOP_CAUSE_COLLISION: "collision", pb.STOP_CAUSE_LIMIT: "limit",
-           pb.STOP_CAUSE_CONTACT_AHEAD: "contact_ahead", pb.STOP_CAUSE_OFF_TRAJECTORY: "off_trajectory",
-           pb.STOP_CAUSE_SILENCE: "silence", pb.STOP_CAUSE_COMMAND_UNSAFE: "command_unsafe",
-           pb.STOP_CAUSE_UNKNOWN_MOTION: "unknown_motion"}
 _AXES = ("a1", "a2", "a3", "a4", "a5", "a6")
 
 
@@ -61,9 +58,16 @@ def _angles(msg: pb.Angles) -> Dict[str, float]:
 
 
 def answer_from_pb(r: pb.MonitorMotionResponse) -> MonitorAnswer:
+    # Fail closed: only an explicit CONTINUE continues; an unset or unknown advice stops.
+    go = r.advice == pb.ADVICE_CONTINUE
+    cause = vocab.STOP_CAUSES.get(r.cause, "unknown")
+    reason = r.reason
+    if not go and r.advice != pb.ADVICE_STOP:
+        cause = cause or "unknown"
+        reason = f"the daemon sent no valid advice ({r.advice}): stopping. {reason}".rstrip()
     return MonitorAnswer(
-        t_s=r.t_s, advice="STOP" if r.advice == pb.ADVICE_STOP else "CONTINUE", reason=r.reason,
-        cause=_CAUSES.get(r.cause, "unknown"), stop_axes=tuple(r.stop_axes), warnings=tuple(r.warnings),
+        t_s=r.t_s, advice="CONTINUE" if go else "STOP", reason=reason, cause=cause,
+        stop_axes=tuple(r.stop_axes), warnings=tuple(r.warnings),
         clearance_m=r.clearance_m,
         time_to_contact_s=r.time_to_contact_s if r.HasField("time_to_contact_s") else None,
         contact_bodies=tuple(r.contact_bodies), stopping_margin_s=r.stopping_margin_s,

@@ -27,7 +27,7 @@ class Contact:
 @dataclass(frozen=True)
 class Verdict:
     safe: bool
-    outcome: str  # "safe" | "contact" | "start_in_collision" | "undecided" | "unspecified"
+    outcome: str  # a vocab.OUTCOMES word: "safe" | "contact" | "start_in_collision" | "undecided" | "unspecified"
     reason: str
     contact: Optional[Contact]
     min_clearance_m: float
@@ -44,7 +44,7 @@ class Verdict:
 
 @dataclass(frozen=True)
 class Plan:
-    outcome: str  # "found" | "start_blocked" | "goal_blocked" | "no_path" | "unspecified"
+    outcome: str  # a vocab.PLAN_OUTCOMES word: "found" | "start_blocked" | "goal_blocked" | "no_path" | "unspecified"
     reason: str
     waypoints: Tuple[AnglesDict, ...]
     direct: bool

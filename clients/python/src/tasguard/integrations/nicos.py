@@ -18,6 +18,7 @@ import math
 import time
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
+from .. import vocab
 from ..client import AXES
 from ..errors import GuardError, Unavailable
 from ..types import Plan
@@ -26,7 +27,8 @@ Decision = Tuple[bool, str]
 
 #: NICOS device names of the TAS axes (the motor names of the embedded default instrument).
 TAS_MOTORS: Dict[str, str] = {"mth": "a1", "mtt": "a2", "sth": "a3", "stt": "a4", "ath": "a5", "att": "a6"}
-MODES = ("simultaneous", "sequential", "linear")
+#: The motion modes, the proto's MotionMode words.
+MODES: Tuple[str, ...] = tuple(vocab.MODES)
 #: Order of the axes within one maw call, the same as the daemon's NICOS export (scattering axes first).
 EXPORT_ORDER = ("a4", "a2", "a6", "a3", "a1", "a5")
 
