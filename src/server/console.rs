@@ -13,8 +13,10 @@
 //!   (`Content-Encoding`, which the browser undoes itself) when the request is gRPC-web and
 //!   accepts gzip. Streams (`WatchEvents`, `MonitorMotion`) are never buffered or compressed.
 
+use std::io::Write;
 use std::sync::OnceLock;
 
+use axum::body::{Body, Bytes};
 use axum::extract::Request;
 use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
 use axum::middleware::Next;
@@ -56,9 +58,17 @@ const CSP: &str = "default-src 'none'; script-src 'self'; style-src 'self'; \
     connect-src 'self'; img-src 'self' data: blob:; base-uri 'none'; form-action 'none'; \
     frame-ancestors 'none'";
 
-/// Compressed bodies and ETags, computed once.
+/// gzip of `bytes` in memory (the one encoder for the page and the compressed reads).
+fn gzip(bytes: &[u8], level: flate2::Compression) -> std::io::Result<Vec<u8>> {
+    let mut gz = flate2::write::GzEncoder::new(Vec::with_capacity(bytes.len() / 3), level);
+    gz.write_all(bytes)?;
+    gz.finish()
+}
+
+/// Compressed bodies and ETags, computed once. `Bytes` and `HeaderValue` share their buffer
+/// when cloned, so a request copies neither.
 struct Prepared {
-    gzip: Vec<u8>,
+    gzip: Bytes,
     etag: HeaderValue,
 }
 
@@ -68,13 +78,12 @@ fn prepared() -> &'static [Prepared] {
         ASSETS
             .iter()
             .map(|a| {
-                use std::io::Write;
-                let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
-                gz.write_all(a.bytes).expect("gzip into memory");
                 let digest = Sha256::digest(a.bytes);
                 let tag: String = digest[..8].iter().map(|b| format!("{b:02x}")).collect();
                 Prepared {
-                    gzip: gz.finish().expect("gzip into memory"),
+                    gzip: gzip(a.bytes, flate2::Compression::best())
+                        .expect("gzip into memory")
+                        .into(),
                     etag: HeaderValue::from_str(&format!("\"{tag}\"")).expect("hex etag"),
                 }
             })
@@ -111,12 +120,12 @@ fn serve(i: usize, h: &HeaderMap) -> Response {
     {
         StatusCode::NOT_MODIFIED.into_response()
     } else if accepts_gzip(h) {
-        let mut r = p.gzip.clone().into_response();
+        let mut r = Body::from(p.gzip.clone()).into_response();
         r.headers_mut()
             .insert(header::CONTENT_ENCODING, HeaderValue::from_static("gzip"));
         r
     } else {
-        a.bytes.into_response()
+        Body::from(Bytes::from_static(a.bytes)).into_response()
     };
     let hs = res.headers_mut();
     hs.insert(header::CONTENT_TYPE, HeaderValue::from_static(a.mime));
@@ -191,6 +200,11 @@ const COMPRESSED_RPCS: [&str; 4] = [
 /// Largest answer compressed; a bigger one goes out as it is.
 const MAX_COMPRESSED_BYTES: usize = 64 << 20;
 
+/// Answers up to this size are compressed on the async worker (tens of microseconds); larger
+/// ones (a fine map is megabytes, milliseconds of deflate) on the blocking pool, so they never
+/// hold up the other connections on that worker.
+const INLINE_COMPRESS_BYTES: usize = 64 << 10;
+
 fn is_grpc_web(h: &HeaderMap) -> bool {
     h.get(header::CONTENT_TYPE)
         .and_then(|v| v.to_str().ok())
@@ -201,9 +215,9 @@ fn is_grpc_web(h: &HeaderMap) -> bool {
 /// clients negotiate gRPC compression themselves).
 async fn compress_reads(req: Request, next: Next) -> Response {
     let h = req.headers();
-    let gzip = COMPRESSED_RPCS.contains(&req.uri().path()) && is_grpc_web(h) && accepts_gzip(h);
+    let wanted = COMPRESSED_RPCS.contains(&req.uri().path()) && is_grpc_web(h) && accepts_gzip(h);
     let res = next.run(req).await;
-    if !gzip || res.headers().contains_key(header::CONTENT_ENCODING) {
+    if !wanted || res.headers().contains_key(header::CONTENT_ENCODING) {
         return res;
     }
     let (mut parts, body) = res.into_parts();
@@ -214,11 +228,16 @@ async fn compress_reads(req: Request, next: Next) -> Response {
             return (StatusCode::INTERNAL_SERVER_ERROR, "answer too large\n").into_response();
         }
     };
-    use std::io::Write;
-    let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
-    let gz = match gz.write_all(&bytes).and_then(|_| gz.finish()) {
-        Ok(gz) => gz,
-        Err(_) => return Response::from_parts(parts, axum::body::Body::from(bytes)),
+    let gz = if bytes.len() <= INLINE_COMPRESS_BYTES {
+        gzip(&bytes, flate2::Compression::fast())
+    } else {
+        let b = bytes.clone();
+        tokio::task::spawn_blocking(move || gzip(&b, flate2::Compression::fast()))
+            .await
+            .unwrap_or_else(|e| Err(std::io::Error::other(e)))
+    };
+    let Ok(gz) = gz else {
+        return Response::from_parts(parts, Body::from(bytes));
     };
     parts.headers.remove(header::CONTENT_LENGTH);
     parts
@@ -227,11 +246,13 @@ async fn compress_reads(req: Request, next: Next) -> Response {
     parts
         .headers
         .insert(header::VARY, HeaderValue::from_static("Accept-Encoding"));
-    Response::from_parts(parts, axum::body::Body::from(gz))
+    Response::from_parts(parts, Body::from(gz))
 }
 
 /// The gRPC routes plus the page, behind the same-origin guard.
 pub fn with_console(routes: tonic::service::Routes) -> tonic::service::Routes {
+    // Compress the page now, off the async workers, rather than on the first request.
+    std::thread::spawn(prepared);
     let mut router = routes.into_axum_router();
     for (i, a) in ASSETS.iter().enumerate() {
         router = router.route(

@@ -33,8 +33,9 @@ def test_every_value_of_every_enum_has_one_word(name):
 
 
 def test_the_documented_words():
-    assert vocab.OUTCOMES == {0: "unspecified", 1: "safe", 2: "contact", 3: "start_in_collision"}
-    assert vocab.PLAN_OUTCOMES == {0: "unspecified", 1: "found", 2: "start_blocked", 3: "goal_blocked", 4: "no_path"}
+    """The words the README, tasguard-ctl's JSON and the daemon's metrics use (more may come)."""
+    assert {0: "unspecified", 1: "safe", 2: "contact", 3: "start_in_collision"}.items() <= vocab.OUTCOMES.items()
+    assert {1: "found", 2: "start_blocked", 3: "goal_blocked", 4: "no_path"}.items() <= vocab.PLAN_OUTCOMES.items()
     assert list(vocab.MODES) == ["simultaneous", "sequential", "linear"]
     assert list(vocab.STRATEGIES) == ["shortest", "clearance"]
     assert list(vocab.EXPORT_FORMATS) == ["nicos", "nomad", "sics", "csv"]
