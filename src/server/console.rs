@@ -211,6 +211,16 @@ fn is_grpc_web(h: &HeaderMap) -> bool {
         .is_some_and(|v| v.starts_with("application/grpc-web"))
 }
 
+/// A fast gzip of an answer: inline when small, on the blocking pool when large.
+async fn gzip_answer(bytes: Bytes) -> std::io::Result<Vec<u8>> {
+    if bytes.len() <= INLINE_COMPRESS_BYTES {
+        return gzip(&bytes, flate2::Compression::fast());
+    }
+    tokio::task::spawn_blocking(move || gzip(&bytes, flate2::Compression::fast()))
+        .await
+        .unwrap_or_else(|e| Err(std::io::Error::other(e)))
+}
+
 /// gzip over HTTP for the unary reads in [`COMPRESSED_RPCS`] (gRPC-web only: native gRPC
 /// clients negotiate gRPC compression themselves).
 async fn compress_reads(req: Request, next: Next) -> Response {
@@ -228,15 +238,7 @@ async fn compress_reads(req: Request, next: Next) -> Response {
             return (StatusCode::INTERNAL_SERVER_ERROR, "answer too large\n").into_response();
         }
     };
-    let gz = if bytes.len() <= INLINE_COMPRESS_BYTES {
-        gzip(&bytes, flate2::Compression::fast())
-    } else {
-        let b = bytes.clone();
-        tokio::task::spawn_blocking(move || gzip(&b, flate2::Compression::fast()))
-            .await
-            .unwrap_or_else(|e| Err(std::io::Error::other(e)))
-    };
-    let Ok(gz) = gz else {
+    let Ok(gz) = gzip_answer(bytes.clone()).await else {
         return Response::from_parts(parts, Body::from(bytes));
     };
     parts.headers.remove(header::CONTENT_LENGTH);
@@ -302,6 +304,35 @@ mod tests {
         assert!(accepts_gzip(&h));
         h.insert(header::ACCEPT_ENCODING, "gzip;q=0, br".parse().unwrap());
         assert!(!accepts_gzip(&h));
+    }
+
+    /// Small answers (inline) and large ones (the blocking pool) decode to what went in.
+    #[tokio::test]
+    async fn answers_compress_on_either_side_of_the_threshold() {
+        use std::io::Read;
+        for n in [100, INLINE_COMPRESS_BYTES + 1, 3 << 20] {
+            let plain: Vec<u8> = (0..n).map(|i| (i % 251) as u8 ^ (i / 4096) as u8).collect();
+            let gz = gzip_answer(Bytes::from(plain.clone())).await.unwrap();
+            let mut back = Vec::new();
+            flate2::read::GzDecoder::new(&gz[..])
+                .read_to_end(&mut back)
+                .unwrap();
+            assert_eq!(back, plain, "{n} bytes");
+        }
+    }
+
+    #[test]
+    fn static_assets_are_prepared_once_and_shared() {
+        let (a, b) = (prepared(), prepared());
+        assert!(std::ptr::eq(a, b));
+        for (asset, p) in ASSETS.iter().zip(a) {
+            let mut back = Vec::new();
+            std::io::Read::read_to_end(&mut flate2::read::GzDecoder::new(&p.gzip[..]), &mut back)
+                .unwrap();
+            assert_eq!(back, asset.bytes, "{}", asset.path);
+            // A response body clones the handle, not the bytes.
+            assert_eq!(p.gzip.clone().as_ptr(), p.gzip.as_ptr());
+        }
     }
 
     #[test]
