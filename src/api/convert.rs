@@ -9,6 +9,7 @@ use crate::engine::Versions;
 use crate::kinematics::{Hkle, Kinematics};
 use crate::model::params::{BodyParams, BoxParams, CapsuleParams, CylinderParams, SphereParams};
 use crate::model::{Axis, Instrument, PartialPose, Pose};
+use crate::planner::PlanOutcome;
 
 /// Angles → partial pose; NaN/inf refused with `field.aN_deg`.
 pub fn partial(a: Option<&pb::Angles>, field: &str) -> Result<PartialPose, Status> {
@@ -147,6 +148,18 @@ pub fn pb_outcome(o: Outcome) -> pb::Outcome {
         Outcome::Contact => pb::Outcome::Contact,
         Outcome::StartInCollision => pb::Outcome::StartInCollision,
         Outcome::Undecided => pb::Outcome::Undecided,
+    }
+}
+
+/// The planner's outcome on the wire (`Invalid` never reaches it: the api and the CLI answer
+/// it as an error naming the field; it would read as no path).
+pub fn pb_plan_outcome(o: &PlanOutcome) -> pb::PlanOutcome {
+    match o {
+        PlanOutcome::Found(_) => pb::PlanOutcome::Found,
+        PlanOutcome::StartBlocked(_) => pb::PlanOutcome::StartBlocked,
+        PlanOutcome::GoalBlocked(_) => pb::PlanOutcome::GoalBlocked,
+        PlanOutcome::NoPath(_) | PlanOutcome::Invalid(_) => pb::PlanOutcome::NoPath,
+        PlanOutcome::Undecided(_) => pb::PlanOutcome::Undecided,
     }
 }
 
@@ -320,18 +333,20 @@ pub fn pb_obstacle(b: &BodyParams) -> pb::Obstacle {
 mod tests {
     use super::*;
 
-    /// One vocabulary: the core's outcome names are the proto's enum names without the
-    /// prefix, in lower case, and the two mappings are inverse.
+    /// Every outcome on the wire is a core outcome and back (so each has the proto's word,
+    /// `api::vocab`); unspecified and unknown numbers are none.
     #[test]
-    fn outcome_names_are_the_protos() {
-        for o in [Outcome::Safe, Outcome::Contact, Outcome::StartInCollision] {
-            let wire = pb_outcome(o);
-            assert_eq!(
-                wire.as_str_name(),
-                format!("OUTCOME_{}", o.name().to_uppercase())
-            );
-            assert_eq!(outcome_of(wire as i32), Some(o));
+    fn outcomes_map_both_ways() {
+        use super::super::vocab::Word;
+        let mut n = 0;
+        for w in pb::Outcome::words().named() {
+            let wire =
+                pb::Outcome::from_str_name(&format!("OUTCOME_{}", w.to_uppercase())).unwrap();
+            let core = outcome_of(wire as i32).unwrap_or_else(|| panic!("{w} has no core outcome"));
+            assert_eq!(pb_outcome(core), wire);
+            n += 1;
         }
+        assert_eq!(n, 4);
         assert_eq!(outcome_of(0), None);
         assert_eq!(outcome_of(99), None);
     }

@@ -17,16 +17,17 @@ pub mod monitor;
 pub mod scene;
 pub mod service;
 pub mod status;
+pub mod vocab;
 pub mod wire;
 
 pub use service::Service;
 
-/// Where the handlers count their answers (verdicts and plan outcomes by name). The server's
+/// Where the handlers count their answers (verdicts and plan outcomes, as on the wire). The server's
 /// Prometheus metrics implement it; the api itself does not know about Prometheus, so the
 /// dependency points from the server down to the api and not back.
 pub trait Recorder: Send + Sync {
-    /// One verdict, by outcome name.
-    fn verdict(&self, outcome: &'static str);
-    /// One plan answer, by outcome name.
-    fn plan(&self, outcome: &'static str);
+    /// One verdict, by its outcome.
+    fn verdict(&self, outcome: pb::Outcome);
+    /// One plan answer, by its outcome.
+    fn plan(&self, outcome: pb::PlanOutcome);
 }

@@ -145,13 +145,7 @@ fn plan_response(
 ) -> pb::PlanPathResponse {
     let p = out.found();
     pb::PlanPathResponse {
-        outcome: match out {
-            PlanOutcome::Found(_) => pb::PlanOutcome::Found,
-            PlanOutcome::StartBlocked(_) => pb::PlanOutcome::StartBlocked,
-            PlanOutcome::GoalBlocked(_) => pb::PlanOutcome::GoalBlocked,
-            PlanOutcome::NoPath(_) | PlanOutcome::Invalid(_) => pb::PlanOutcome::NoPath,
-            PlanOutcome::Undecided(_) => pb::PlanOutcome::Undecided,
-        } as i32,
+        outcome: convert::pb_plan_outcome(out) as i32,
         reason: out.reason(),
         waypoints: p
             .map(|p| p.waypoints.iter().map(angles).collect())
@@ -228,7 +222,7 @@ impl GuardService for Service {
                 })
                 .await?;
         }
-        self.metrics.verdict(v.outcome.name());
+        self.metrics.verdict(convert::pb_outcome(v.outcome));
         Ok(Response::new(pb::ValidateMoveResponse {
             verdict: Some(convert::verdict(&v)),
             versions: Some(versions(&ver)),
@@ -270,7 +264,7 @@ impl GuardService for Service {
                     ver.get_or_insert(v);
                     for (i, v) in results.into_iter().enumerate() {
                         let v = v.map_err(|e| motion(&format!("commands[{}].", at + i), &e))?;
-                        metrics.verdict(v.outcome.name());
+                        metrics.verdict(convert::pb_outcome(v.outcome));
                         out.push(convert::verdict(&v));
                     }
                 }
@@ -300,7 +294,7 @@ impl GuardService for Service {
                 if let PlanOutcome::Invalid(e) = &out {
                     return Err(motion("", e));
                 }
-                metrics.plan(out.name());
+                metrics.plan(convert::pb_plan_outcome(&out));
                 Ok(plan_response(&inst, &out, fmt, &ver))
             })
             .await?;

@@ -20,6 +20,7 @@ use tonic::transport::{Channel, Endpoint};
 
 use super::output::Failure;
 use crate::api::pb::{self, guard_service_client::GuardServiceClient};
+use crate::api::vocab::word_of;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Rpc {
@@ -197,21 +198,6 @@ impl Tally {
     }
 }
 
-fn outcome_name(o: i32) -> &'static str {
-    crate::api::convert::outcome_of(o).map_or("unspecified", |o| o.name())
-}
-
-fn plan_name(o: i32) -> &'static str {
-    match pb::PlanOutcome::try_from(o) {
-        Ok(pb::PlanOutcome::Found) => "found",
-        Ok(pb::PlanOutcome::StartBlocked) => "start_blocked",
-        Ok(pb::PlanOutcome::GoalBlocked) => "goal_blocked",
-        Ok(pb::PlanOutcome::NoPath) => "no_path",
-        Ok(pb::PlanOutcome::Undecided) => "undecided",
-        _ => "unspecified",
-    }
-}
-
 pub(super) fn code(s: &tonic::Status) -> String {
     crate::server::metrics::code_name(s.code()).to_string()
 }
@@ -221,9 +207,12 @@ async fn call(c: &mut GuardServiceClient<Channel>, r: &Req) -> Result<String, to
     Ok(match r {
         Req::Validate(q) => {
             let v = c.validate_move(q.clone()).await?.into_inner();
-            outcome_name(v.verdict.map_or(0, |v| v.outcome)).to_string()
+            word_of::<pb::Outcome>(v.verdict.map_or(0, |v| v.outcome)).to_string()
         }
-        Req::Plan(q) => plan_name(c.plan_path(q.clone()).await?.into_inner().outcome).to_string(),
+        Req::Plan(q) => {
+            word_of::<pb::PlanOutcome>(c.plan_path(q.clone()).await?.into_inner().outcome)
+                .to_string()
+        }
         Req::Evaluate(q) => {
             let e = c.evaluate_targets(q.clone()).await?.into_inner();
             let n = e.evaluations.iter().filter(|e| e.reachable).count();

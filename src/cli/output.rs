@@ -8,6 +8,7 @@ use std::sync::Arc;
 use serde_json::json;
 
 use super::args::InputError;
+use crate::api::vocab::Word;
 use crate::collision::Verdict;
 use crate::instrument_file::{load_instrument, ConfigError};
 use crate::model::{Axis, Instrument, Pose};
@@ -97,7 +98,7 @@ pub fn pose_json(q: &Pose) -> serde_json::Value {
 pub fn verdict_json(v: &Verdict) -> serde_json::Value {
     json!({
         "safe": v.safe(),
-        "outcome": v.outcome.name(),
+        "outcome": crate::api::convert::pb_outcome(v.outcome).word(),
         "reason": v.reason,
         "contact": v.contact.as_ref().map(|c| json!({
             "time_s": c.time_s, "fraction": c.fraction, "pose": pose_json(&c.pose),

@@ -6,6 +6,7 @@ use serde_json::json;
 use super::args::{full_pose, parse_angles, parse_speeds, within_limits, InputError, ModeArg};
 use super::map::{build_map, MapArgs};
 use super::output::{emit, pose_json, Failure};
+use crate::api::vocab::Word;
 use crate::export::{export, ExportFormat};
 use crate::model::{Instrument, Pose};
 use crate::planner::{plan, PlanOutcome, PlanRequest, Strategy};
@@ -116,7 +117,7 @@ pub fn run_plan(a: PlanArgs) -> Result<i32, Failure> {
         ExportArg::Sics => ExportFormat::Sics,
         ExportArg::Csv => ExportFormat::Csv,
     });
-    let outcome = out.name();
+    let outcome = crate::api::convert::pb_plan_outcome(&out).word();
     let p = out.found();
     let script = p.zip(fmt).map(|(p, f)| export(&inst, &p.waypoints, f));
     let value = json!({

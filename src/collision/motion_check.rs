@@ -20,7 +20,7 @@ use super::state_check::{Scratch, StateChecker};
 use super::trajectory::{DriveCommand, Trajectory};
 use crate::model::{limits, Axis, Pose};
 
-/// What the motion does.
+/// What the motion does. Its words at the edges (CLI, metrics) are the proto's, `api::vocab`.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub enum Outcome {
     /// No pair comes within the contact tolerance at any instant.
@@ -32,20 +32,6 @@ pub enum Outcome {
     /// The check stopped (work budget, deadline, cancellation) before it proved the motion
     /// clear: not safe.
     Undecided,
-}
-
-impl Outcome {
-    /// `safe`, `contact`, `start_in_collision` or `undecided`: the proto's words
-    /// (`OUTCOME_SAFE`, ...), for the CLI's JSON, metric labels and the load test
-    /// (`api::convert` tests that they match).
-    pub fn name(self) -> &'static str {
-        match self {
-            Outcome::Safe => "safe",
-            Outcome::Contact => "contact",
-            Outcome::StartInCollision => "start_in_collision",
-            Outcome::Undecided => "undecided",
-        }
-    }
 }
 
 /// The first contact of a motion.

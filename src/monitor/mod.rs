@@ -47,16 +47,6 @@ pub enum Advice {
     Stop,
 }
 
-impl Advice {
-    /// `CONTINUE` or `STOP`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Advice::Continue => "CONTINUE",
-            Advice::Stop => "STOP",
-        }
-    }
-}
-
 /// Why the monitor said STOP.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub enum StopCause {
@@ -74,20 +64,6 @@ pub enum StopCause {
     CommandUnsafe,
     /// An axis moves in a direction the monitor cannot know yet and is too close to stop.
     UnknownMotion,
-}
-
-impl StopCause {
-    pub fn name(self) -> &'static str {
-        match self {
-            StopCause::Collision => "collision",
-            StopCause::Limit => "limit",
-            StopCause::ContactAhead => "contact_ahead",
-            StopCause::OffTrajectory => "off_trajectory",
-            StopCause::Silence => "silence",
-            StopCause::CommandUnsafe => "command_unsafe",
-            StopCause::UnknownMotion => "unknown_motion",
-        }
-    }
 }
 
 /// The monitor's answer to one sample (or to a silence).

@@ -127,6 +127,7 @@ pub struct PlannedPath {
 }
 
 /// The answer of the planner. Every variant but `Found` carries a reason a person can act on.
+/// Its words at the edges are the proto's (`api::convert::pb_plan_outcome`, `api::vocab`).
 #[derive(Clone, Debug, PartialEq)]
 pub enum PlanOutcome {
     Found(PlannedPath),
@@ -143,18 +144,6 @@ pub enum PlanOutcome {
 }
 
 impl PlanOutcome {
-    /// `found`, `start_blocked`, `goal_blocked`, `no_path`, `undecided` or `invalid`.
-    pub fn name(&self) -> &'static str {
-        match self {
-            PlanOutcome::Found(_) => "found",
-            PlanOutcome::StartBlocked(_) => "start_blocked",
-            PlanOutcome::GoalBlocked(_) => "goal_blocked",
-            PlanOutcome::NoPath(_) => "no_path",
-            PlanOutcome::Undecided(_) => "undecided",
-            PlanOutcome::Invalid(_) => "invalid",
-        }
-    }
-
     pub fn found(&self) -> Option<&PlannedPath> {
         match self {
             PlanOutcome::Found(p) => Some(p),

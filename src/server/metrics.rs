@@ -19,7 +19,8 @@ use prometheus_client::metrics::histogram::{exponential_buckets, Histogram};
 use prometheus_client::metrics::info::Info;
 use prometheus_client::registry::Registry;
 
-use crate::api::Recorder;
+use crate::api::vocab::Word;
+use crate::api::{pb, Recorder};
 use crate::engine::{Event, Guard, RebuildState};
 
 #[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
@@ -127,13 +128,19 @@ impl Metrics {
         let verdicts = Family::<OutcomeLabels, Counter>::default();
         r.register(
             "tasguard_verdicts",
-            "ValidateMove(s) verdicts by outcome (safe, contact, start_in_collision)",
+            format!(
+                "ValidateMove(s) verdicts by outcome ({})",
+                words::<pb::Outcome>()
+            ),
             verdicts.clone(),
         );
         let plans = Family::<OutcomeLabels, Counter>::default();
         r.register(
             "tasguard_plans",
-            "PlanPath answers by outcome (found, start_blocked, goal_blocked, no_path)",
+            format!(
+                "PlanPath answers by outcome ({})",
+                words::<pb::PlanOutcome>()
+            ),
             plans.clone(),
         );
         let rebuild_duration = Histogram::new(exponential_buckets(1e-3, 2.0, 16));
@@ -261,16 +268,23 @@ impl Metrics {
     }
 }
 
+/// The words of an enum, for a help text (`safe, contact, ...`).
+fn words<E: Word>() -> String {
+    E::words().named().collect::<Vec<_>>().join(", ")
+}
+
 impl Recorder for Metrics {
-    /// One verdict (`safe`, `contact`, `start_in_collision`).
-    fn verdict(&self, outcome: &'static str) {
+    /// One verdict, labelled with the proto's word (`api::vocab`).
+    fn verdict(&self, outcome: pb::Outcome) {
+        let outcome = outcome.word();
         self.verdicts
             .get_or_create(&OutcomeLabels { outcome })
             .inc();
     }
 
-    /// One plan answer.
-    fn plan(&self, outcome: &'static str) {
+    /// One plan answer, labelled with the proto's word.
+    fn plan(&self, outcome: pb::PlanOutcome) {
+        let outcome = outcome.word();
         self.plans.get_or_create(&OutcomeLabels { outcome }).inc();
     }
 }
