@@ -26,6 +26,11 @@ group = 'optional'
 # as [axes.aN] motor = "...", or be mapped with `axismap`.
 MTH, MTT, STH, STT, ATH, ATT = 'mth', 'mtt', 'sth', 'stt', 'ath', 'att'
 
+# The crystals of the monochromator and the analyser (both pyrolytic graphite, 002 here; give
+# each its own parameters if yours differ).
+PG_002 = dict(unit = 'A-1', dvalue = 3.355, material = 'PG', reflection = (0, 0, 2),
+              scatteringsense = 1, crystalside = 1, abslimits = (0.5, 10))
+
 devices = dict(
     tasguard = device('tasguard.nicos.TasGuard',
         description = 'tasguard collision guard (controller of the six TAS axes)',
@@ -50,33 +55,21 @@ devices = dict(
         # tokenfile = '/etc/tasguard/token',
         # cafile = '/etc/tasguard/ca.pem',
     ),
-    # The sample cell and the monochromator/analyser: replace with your own values.
+    # The sample cell and the monochromator/analyser (PG_002 above): replace with your own values.
     cell = device('nicos.devices.tas.Cell',
         description = 'sample unit cell',
     ),
     mono = device('nicos.devices.tas.Monochromator',
         description = 'monochromator, PG(002)',
-        unit = 'A-1',
         theta = MTH,
         twotheta = MTT,
-        dvalue = 3.355,
-        material = 'PG',
-        reflection = (0, 0, 2),
-        scatteringsense = 1,
-        crystalside = 1,
-        abslimits = (0.5, 10),
+        **PG_002
     ),
     ana = device('nicos.devices.tas.Monochromator',
         description = 'analyser, PG(002)',
-        unit = 'A-1',
         theta = ATH,
         twotheta = ATT,
-        dvalue = 3.355,
-        material = 'PG',
-        reflection = (0, 0, 2),
-        scatteringsense = 1,
-        crystalside = 1,
-        abslimits = (0.5, 10),
+        **PG_002
     ),
     # A nicos.devices.tas.TAS whose moves are checked with all six angles at once, and which
     # refuses every move of its axes while the guard device (`guard`) is missing or failed.
