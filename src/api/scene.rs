@@ -182,23 +182,24 @@ pub fn scene(s: &Snapshot, q: &Pose) -> pb::GetSceneResponse {
 
 /// The map picture as the wire carries it.
 pub fn map(p: &MapPicture, v: &Versions) -> pb::GetMapResponse {
+    let sp = &p.plane;
     pb::GetMapResponse {
-        x_axis: p.x_axis.to_string(),
-        y_axis: p.y_axis.to_string(),
-        x0_deg: p.x0_deg,
-        dx_deg: p.dx_deg,
-        nx: p.nx as u32,
-        y0_deg: p.y0_deg,
-        dy_deg: p.dy_deg,
-        ny: p.ny as u32,
+        x_axis: sp.x_axis.to_string(),
+        y_axis: sp.y_axis.to_string(),
+        x0_deg: sp.x0_deg,
+        dx_deg: sp.dx_deg,
+        nx: sp.nx as u32,
+        y0_deg: sp.y0_deg,
+        dy_deg: sp.dy_deg,
+        ny: sp.ny as u32,
         cell_runs: p
             .cell_runs
             .iter()
             .flat_map(|&(s, k)| [u32::from(s), k])
             .collect(),
         road_segments_deg: p.road_segments_deg.iter().flatten().copied().collect(),
-        base_pose: Some(angles(&p.base)),
-        a3_follows_a4: p.a3_follows_a4,
+        base_pose: Some(angles(&sp.base)),
+        a3_follows_a4: p.a3_follows_a4(),
         min_clearance_deg: p.min_clearance_deg,
         versions: Some(versions(v)),
     }

@@ -4,32 +4,29 @@
 use std::time::Duration;
 
 use super::{EngineError, Guard, Versions};
-use crate::cspace::Cell;
+use crate::cspace::{Cell, PlaneSpec};
 use crate::model::params::HeldA3;
-use crate::model::{Axis, Pose};
 
-/// The newest map: cell (i, j) has its centre at (`x0_deg + i dx_deg`, `y0_deg + j dy_deg`).
+/// The newest map: cell (i, j) of `plane` has its centre at (`x0_deg + i dx_deg`,
+/// `y0_deg + j dy_deg`); the axes not sampled are `plane.base`, with a1 = a2/2, a5 = a6/2, and
+/// a3 = a4/2 when [`Self::a3_follows_a4`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct MapPicture {
-    pub x_axis: Axis,
-    pub y_axis: Axis,
-    pub x0_deg: f64,
-    pub dx_deg: f64,
-    pub nx: usize,
-    pub y0_deg: f64,
-    pub dy_deg: f64,
-    pub ny: usize,
+    pub plane: PlaneSpec,
     /// The cells row by row (j = 0 first), as (state, count) runs: 0 free, 1 collision, 2
     /// outside the limits.
     pub cell_runs: Vec<(u8, u32)>,
     /// Road-map edges (x1, y1, x2, y2), degrees.
     pub road_segments_deg: Vec<[f64; 4]>,
-    /// The axes that are not sampled; a1 = a2/2, a5 = a6/2, and a3 = a4/2 when
-    /// `a3_follows_a4`.
-    pub base: Pose,
-    pub a3_follows_a4: bool,
     /// Distance a planned path keeps from forbidden cells, degrees.
     pub min_clearance_deg: f64,
+}
+
+impl MapPicture {
+    /// Whether a3 is held at a4/2 across the plane (else at `plane.base`'s a3).
+    pub fn a3_follows_a4(&self) -> bool {
+        self.plane.held_a3 == HeldA3::HalfA4
+    }
 }
 
 /// Run-length code of cells in storage order.
@@ -49,7 +46,7 @@ impl Guard {
     pub fn map_picture(&self, wait: Duration) -> Result<(MapPicture, Versions), EngineError> {
         let m = self.mapped(wait)?;
         let map = &m.map().map;
-        let (g, sp) = (&map.grid, &map.grid.spec);
+        let g = &map.grid;
         let graph = map.roadmap.graph();
         let road_segments_deg = graph
             .edge_indices()
@@ -60,18 +57,9 @@ impl Guard {
             })
             .collect();
         let picture = MapPicture {
-            x_axis: sp.x_axis,
-            y_axis: sp.y_axis,
-            x0_deg: sp.x0_deg,
-            dx_deg: sp.dx_deg,
-            nx: sp.nx,
-            y0_deg: sp.y0_deg,
-            dy_deg: sp.dy_deg,
-            ny: sp.ny,
+            plane: g.spec.clone(),
             cell_runs: runs(&g.cells),
             road_segments_deg,
-            base: sp.base,
-            a3_follows_a4: sp.held_a3 == HeldA3::HalfA4,
             min_clearance_deg: m.snapshot().instrument.params.cspace.min_clearance_deg,
         };
         Ok((picture, m.versions()))
