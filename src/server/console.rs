@@ -30,28 +30,20 @@ struct Asset {
     bytes: &'static [u8],
 }
 
+const HTML: &str = "text/html; charset=utf-8";
+const JS: &str = "text/javascript; charset=utf-8";
+const CSS: &str = "text/css; charset=utf-8";
+
 const ASSETS: [Asset; 4] = [
-    Asset {
-        path: "/",
-        mime: "text/html; charset=utf-8",
-        bytes: include_bytes!("../../web/dist/index.html"),
-    },
-    Asset {
-        path: "/app.js",
-        mime: "text/javascript; charset=utf-8",
-        bytes: include_bytes!("../../web/dist/app.js"),
-    },
-    Asset {
-        path: "/app.css",
-        mime: "text/css; charset=utf-8",
-        bytes: include_bytes!("../../web/dist/app.css"),
-    },
-    Asset {
-        path: "/view3d.js",
-        mime: "text/javascript; charset=utf-8",
-        bytes: include_bytes!("../../web/dist/view3d.js"),
-    },
+    asset("/", HTML, include_bytes!("../../web/dist/index.html")),
+    asset("/app.js", JS, include_bytes!("../../web/dist/app.js")),
+    asset("/app.css", CSS, include_bytes!("../../web/dist/app.css")),
+    asset("/view3d.js", JS, include_bytes!("../../web/dist/view3d.js")),
 ];
+
+const fn asset(path: &'static str, mime: &'static str, bytes: &'static [u8]) -> Asset {
+    Asset { path, mime, bytes }
+}
 
 /// The policy for the page: everything from this origin only.
 const CSP: &str = "default-src 'none'; script-src 'self'; style-src 'self'; \
