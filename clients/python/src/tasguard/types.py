@@ -27,7 +27,8 @@ class Contact:
 @dataclass(frozen=True)
 class Verdict:
     safe: bool
-    outcome: str  # a vocab.OUTCOMES word: "safe" | "contact" | "start_in_collision" | "undecided" | "unspecified"
+    # a vocab.OUTCOMES word: "safe" | "contact" | "start_in_collision" | "undecided" | "unspecified"
+    outcome: str
     reason: str
     contact: Optional[Contact]
     min_clearance_m: float
@@ -44,7 +45,8 @@ class Verdict:
 
 @dataclass(frozen=True)
 class Plan:
-    outcome: str  # a vocab.PLAN_OUTCOMES word: "found" | "start_blocked" | "goal_blocked" | "no_path" | "unspecified"
+    # a vocab.PLAN_OUTCOMES word: "found" | "start_blocked" | "goal_blocked" | "no_path" | "undecided" | "unspecified"
+    outcome: str
     reason: str
     waypoints: Tuple[AnglesDict, ...]
     direct: bool
