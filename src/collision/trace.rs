@@ -183,7 +183,8 @@ mod tests {
         i
     }
 
-    fn trace(inst: &Instrument, from: [f64; 2], to: [f64; 2], mode: MotionMode) -> PlaneTrace {
+    /// The motion from `from` to `to` in the (a4, a2) plane, every other axis at 0.
+    fn motion(inst: &Instrument, from: [f64; 2], to: [f64; 2], mode: MotionMode) -> Trajectory {
         let q = |p: [f64; 2]| {
             let mut q = Pose([0.0; 6]);
             q.set(Axis::A4, p[0]);
@@ -192,9 +193,11 @@ mod tests {
         };
         let mut cmd = DriveCommand::to_pose(q(from), &q(to));
         cmd.mode = mode;
-        Trajectory::new(inst, &cmd)
-            .unwrap()
-            .plane_trace(Axis::A4, Axis::A2, 0.01)
+        Trajectory::new(inst, &cmd).unwrap()
+    }
+
+    fn trace(inst: &Instrument, from: [f64; 2], to: [f64; 2], mode: MotionMode) -> PlaneTrace {
+        motion(inst, from, to, mode).plane_trace(Axis::A4, Axis::A2, 0.01)
     }
 
     fn close(a: [f64; 2], b: [f64; 2]) -> bool {
@@ -258,15 +261,7 @@ mod tests {
         t: &PlaneTrace,
         slack: f64,
     ) {
-        let q = |p: [f64; 2]| {
-            let mut q = Pose([0.0; 6]);
-            q.set(Axis::A4, p[0]);
-            q.set(Axis::A2, p[1]);
-            q
-        };
-        let mut cmd = DriveCommand::to_pose(q(from), &q(to));
-        cmd.mode = m;
-        let traj = Trajectory::new(inst, &cmd).unwrap();
+        let traj = motion(inst, from, to, m);
         let n = 4000;
         for k in 0..=n {
             let pose = traj.pose_at(traj.duration_s() * k as f64 / n as f64);
