@@ -25,7 +25,8 @@
 //!
 //! **Edges**: how the world reaches the engine.
 //! - [`api`]: the only place that sees protobuf and `tonic::Status`: conversions, handlers,
-//!   the error → status mapping, auth.
+//!   the error → status mapping, auth, and the words for the proto's enum values
+//!   ([`api::vocab`], which the CLI and the metrics use too).
 //! - [`server`]: sockets, TLS, health, reflection, systemd, graceful shutdown; its
 //!   [`server::metrics`] module is the Prometheus endpoint, [`server::console`] the operator
 //!   console page (built in `web/`), served on the gRPC port beside gRPC-web.
