@@ -6,10 +6,8 @@ use std::collections::HashMap;
 
 use petgraph::graph::{NodeIndex, UnGraph};
 use rayon::prelude::*;
-use rstar::primitives::Line;
-use rstar::{PointDistance, RTree};
 
-use super::contour::Contour;
+use super::boundary::Boundary;
 use super::free::FreeMask;
 use super::segments::Scale;
 use super::voronoi::Candidate;
@@ -39,61 +37,6 @@ impl Plane {
             (x_deg - self.x0_deg) / self.dx_deg,
             (y_deg - self.y0_deg) / self.dy_deg,
         ]
-    }
-}
-
-/// The exact boundary of the forbidden region (the traced, unsimplified contours) in degrees,
-/// for distance queries.
-pub struct Boundary {
-    tree: RTree<Line<[f64; 2]>>,
-}
-
-impl Boundary {
-    pub fn new(contours: &[Contour], plane: &Plane) -> Boundary {
-        let corner = |c: [i32; 2]| plane.to_deg([c[0] as f64 - 0.5, c[1] as f64 - 0.5]);
-        let lines: Vec<Line<[f64; 2]>> = contours
-            .iter()
-            .flat_map(|c| {
-                let n = c.pts.len();
-                (0..n).map(move |k| Line::new(corner(c.pts[k]), corner(c.pts[(k + 1) % n])))
-            })
-            .collect();
-        Boundary {
-            tree: RTree::bulk_load(lines),
-        }
-    }
-
-    /// Distance (degrees) from `p` to the nearest forbidden point; infinite without any.
-    pub fn distance(&self, p: [f64; 2]) -> f64 {
-        self.tree
-            .nearest_neighbor(p)
-            .map_or(f64::INFINITY, |l| l.distance_2(&p).sqrt())
-    }
-
-    /// A lower bound, within `tol` degrees, of the distance to the forbidden region along the
-    /// straight move a–b. The distance is 1-Lipschitz along the move, so on a piece of length
-    /// L with end values ca, cb it is at least (ca + cb − L)/2; pieces are halved until that
-    /// bound is within `tol` of the smallest value seen.
-    pub fn min_along(&self, a: [f64; 2], b: [f64; 2], ca: f64, cb: f64, tol: f64) -> f64 {
-        let mut best = ca.min(cb);
-        let mut bound = f64::INFINITY;
-        let mut stack = vec![(a, b, ca, cb)];
-        let mut budget = 4096;
-        while let Some((p, q, cp, cq)) = stack.pop() {
-            let len = (q[0] - p[0]).hypot(q[1] - p[1]);
-            let lb = 0.5 * (cp + cq - len);
-            if lb >= best - tol || len <= tol || budget == 0 {
-                bound = bound.min(lb);
-                continue;
-            }
-            budget -= 1;
-            let m = [0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1])];
-            let cm = self.distance(m);
-            best = best.min(cm);
-            stack.push((p, m, cp, cm));
-            stack.push((m, q, cm, cq));
-        }
-        bound.min(best).max(0.0)
     }
 }
 

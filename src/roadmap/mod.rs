@@ -24,6 +24,7 @@
 
 // The pipeline's stages are internal: the crate's surface is `build`, `Roadmap` and its
 // queries, and the types re-exported below.
+pub(crate) mod boundary;
 pub(crate) mod contour;
 pub(crate) mod free;
 pub(crate) mod graph;
@@ -39,8 +40,9 @@ use rstar::primitives::GeomWithData;
 use rstar::RTree;
 
 use crate::cspace::Grid;
+use boundary::Boundary;
 use free::{FreeMask, Regions};
-use graph::{Boundary, Plane};
+use graph::Plane;
 
 pub use query::{Cost, Pace, PathSummary};
 pub use segments::{check_segments, Scale, SegmentDefect};
@@ -349,35 +351,19 @@ impl Roadmap {
         self.boundary.distance([x_deg, y_deg])
     }
 
-    /// A lower bound (within 0.05 cell) of the plane clearance along the straight move a → b.
+    /// The plane clearance along the straight move a → b: the exact distance of the segment
+    /// from the forbidden boundary, degrees.
     pub fn min_clearance_along(&self, a: [f64; 2], b: [f64; 2]) -> f64 {
-        let (ca, cb) = (self.clearance_at(a[0], a[1]), self.clearance_at(b[0], b[1]));
-        let tol = 0.05 * self.steps.0.min(self.steps.1);
-        self.boundary.min_along(a, b, ca, cb, tol)
+        self.boundary.segment_distance(a, b)
     }
 
     /// Whether the straight move a → b keeps at least `need` degrees from the forbidden region
-    /// (to within 0.05 cell). A decision, so it stops as soon as the answer is known: pieces
-    /// whose Lipschitz bound (ca + cb − L)/2 already reaches `need` are accepted whole, a
-    /// sample below `need` rejects at once.
+    /// to within 0.05 cell: whether its exact distance from the boundary is at least
+    /// `need − 0.05 cell`. A decision, so it stops at the first boundary piece closer than
+    /// that.
     pub fn clears_along(&self, a: [f64; 2], b: [f64; 2], need: f64) -> bool {
         let tol = 0.05 * self.steps.0.min(self.steps.1);
-        let (ca, cb) = (self.clearance_at(a[0], a[1]), self.clearance_at(b[0], b[1]));
-        let mut stack = vec![(a, b, ca, cb)];
-        while let Some((p, q, cp, cq)) = stack.pop() {
-            if cp < need - tol || cq < need - tol {
-                return false;
-            }
-            let len = (q[0] - p[0]).hypot(q[1] - p[1]);
-            if 0.5 * (cp + cq - len) >= need - tol || len <= tol {
-                continue;
-            }
-            let m = [(p[0] + q[0]) / 2.0, (p[1] + q[1]) / 2.0];
-            let cm = self.clearance_at(m[0], m[1]);
-            stack.push((p, m, cp, cm));
-            stack.push((m, q, cm, cq));
-        }
-        true
+        !self.boundary.within(a, b, need - tol)
     }
 
     pub fn node_region(&self, n: NodeIndex) -> Option<u32> {
