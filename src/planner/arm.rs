@@ -190,22 +190,25 @@ pub fn plan(
         budget,
     };
     let cs = &ctx.cor;
-    // 1. The direct move, arm and plane axes together.
-    let direct = ctx.sweep(&req.start, &req.goal);
-    if let Some(out) = ctx.stopped() {
-        return out;
-    }
-    if direct.safe() && req.strategy == Strategy::Shortest {
+    // 1. The direct move, arm and plane axes together (`shortest` only; its trace first, as
+    //    in the plane planner, since a sweep into a collision is the dear test).
+    if req.strategy == Strategy::Shortest {
         if let Some(t) = cs.trace_poses(&req.start, &req.goal) {
             if cs.trace_keeps(&t, need) && cg.trace_keeps(&t, need) {
-                return PlanOutcome::Found(PlannedPath {
-                    waypoints: vec![req.start, req.goal],
-                    direct: true,
-                    length_deg: (g[0] - s[0]).hypot(g[1] - s[1]),
-                    travel_time_s: direct.duration_s,
-                    min_clearance_m: direct.min_clearance_m,
-                    min_clearance_deg: cs.trace_clearance(&t).min(cg.trace_clearance(&t)),
-                });
+                let direct = ctx.sweep(&req.start, &req.goal);
+                if let Some(out) = ctx.stopped() {
+                    return out;
+                }
+                if direct.safe() {
+                    return PlanOutcome::Found(PlannedPath {
+                        waypoints: vec![req.start, req.goal],
+                        direct: true,
+                        length_deg: (g[0] - s[0]).hypot(g[1] - s[1]),
+                        travel_time_s: direct.duration_s,
+                        min_clearance_m: direct.min_clearance_m,
+                        min_clearance_deg: cs.trace_clearance(&t).min(cg.trace_clearance(&t)),
+                    });
+                }
             }
         }
     }

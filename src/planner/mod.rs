@@ -320,22 +320,27 @@ fn plan_plane(
         required.min(cor.clearance(p)).min(cor.clearance(q)) - cor.slack_deg
     };
 
-    // 1. The direct move, if it is safe and its driven trace keeps the plane clearance.
-    let direct = ctx.sweep(&req.start, &req.goal);
-    if let Some(out) = ctx.stopped() {
-        return out;
-    }
-    if direct.safe() && req.strategy == Strategy::Shortest {
+    // 1. The direct move (`shortest` only), if its driven trace keeps the plane clearance and
+    //    it is safe. The trace is tested first: it is a few microseconds, while a sweep check
+    //    that runs into the forbidden region must find its first contact (on the default
+    //    instrument's detour, a quarter of the query).
+    if req.strategy == Strategy::Shortest {
         if let Some(t) = cor.trace_poses(&req.start, &req.goal) {
             if cor.trace_keeps(&t, end_need(s, g)) {
-                return PlanOutcome::Found(PlannedPath {
-                    waypoints: vec![req.start, req.goal],
-                    direct: true,
-                    length_deg: (g[0] - s[0]).hypot(g[1] - s[1]),
-                    travel_time_s: direct.duration_s,
-                    min_clearance_m: direct.min_clearance_m,
-                    min_clearance_deg: cor.trace_clearance(&t),
-                });
+                let direct = ctx.sweep(&req.start, &req.goal);
+                if let Some(out) = ctx.stopped() {
+                    return out;
+                }
+                if direct.safe() {
+                    return PlanOutcome::Found(PlannedPath {
+                        waypoints: vec![req.start, req.goal],
+                        direct: true,
+                        length_deg: (g[0] - s[0]).hypot(g[1] - s[1]),
+                        travel_time_s: direct.duration_s,
+                        min_clearance_m: direct.min_clearance_m,
+                        min_clearance_deg: cor.trace_clearance(&t),
+                    });
+                }
             }
         }
     }
