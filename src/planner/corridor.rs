@@ -104,7 +104,8 @@ impl<'a> Corridor<'a> {
         self.map.roadmap.clears_along(a, b, need)
     }
 
-    /// A lower bound (within `tol_deg`) of the plane clearance along a trace, degrees.
+    /// The plane clearance along a trace, degrees: exact on its polyline, less the polyline's
+    /// stated error (0 without ramps), so a lower bound for the motion.
     pub fn trace_clearance(&self, t: &PlaneTrace) -> f64 {
         let rm = &self.map.roadmap;
         if t.points.len() == 1 {

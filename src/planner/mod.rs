@@ -122,7 +122,8 @@ pub struct PlannedPath {
     /// Smallest body distance along the verified motions, metres.
     pub min_clearance_m: f64,
     /// Smallest distance of the driven plane trace of the whole path to the forbidden region
-    /// (the map's cell squares), degrees; a lower bound within 0.1 cell.
+    /// (the map's cell squares), degrees: exact without ramps, a lower bound within 0.05 cell
+    /// with them.
     pub min_clearance_deg: f64,
 }
 
