@@ -27,6 +27,7 @@ mod motion_scenarios;
 mod ops_e2e;
 mod planner;
 mod planner_arm;
+mod planner_arm_trace;
 mod planner_trace;
 mod roadmap;
 mod server_e2e;

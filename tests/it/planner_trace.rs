@@ -23,11 +23,16 @@ use crate::trace_sampler::{check_path, drive_time, walk};
 use proptest::test_runner::{Config, RngSeed, TestRunner};
 use tasguard::collision::{MotionMode, StateChecker};
 use tasguard::model::{Axis, Instrument, Pose};
-use tasguard::planner::{plan, PlanRequest, PlannedPath, PlannerMap, Strategy};
+use tasguard::planner::{plan, PlanRequest, PlannerMap, Strategy};
 
 /// The classic layout plus random floor obstacles: the sample arm swings into the
-/// monochromator shielding at large |a4|, obstacles cut the plane elsewhere.
-fn random_instrument(obstacles: &[(bool, f64, f64, f64)], acc: f64) -> Instrument {
+/// monochromator shielding at large |a4|, obstacles cut the plane elsewhere; `more` is
+/// further TOML (bodies, obstacles).
+pub(crate) fn random_instrument(
+    obstacles: &[(bool, f64, f64, f64)],
+    acc: f64,
+    more: &str,
+) -> Instrument {
     let mut extra = String::from(
         r#"
 [[bodies]]
@@ -56,6 +61,7 @@ cylinder = { base_m = [0.0, 0.0, 0.0], radius_m = 1.1, height_m = 1.0 }
             ));
         }
     }
+    extra.push_str(more);
     let mut inst = common::instrument(&extra, None);
     for a in &mut inst.axes {
         a.accel_deg_per_s2 = Some(acc);
@@ -63,7 +69,7 @@ cylinder = { base_m = [0.0, 0.0, 0.0], radius_m = 1.1, height_m = 1.0 }
     inst
 }
 
-fn mode(k: u8) -> MotionMode {
+pub(crate) fn mode(k: u8) -> MotionMode {
     match k {
         0 => MotionMode::Simultaneous,
         1 => MotionMode::Linear,
@@ -101,7 +107,7 @@ fn driven_trace_keeps_the_promised_clearance() {
     let found = std::cell::Cell::new(0usize);
     runner
         .run(&strategy, |(obstacles, acc, pairs)| {
-            let inst = random_instrument(&obstacles, acc);
+            let inst = random_instrument(&obstacles, acc, "");
             let checker = StateChecker::new(Arc::new(inst));
             let map = PlannerMap::build(&checker, 2.0, 2.0).unwrap();
             let spec = map.spec().clone();
@@ -167,7 +173,7 @@ fn workflow_pair_keeps_four_degrees_when_driven() {
     let out = plan(&checker, &map, &req);
     let p = out.found().unwrap_or_else(|| panic!("{}", out.reason()));
     let (s, g) = (map.plane_of(&req.start), map.plane_of(&req.goal));
-    let samples = walk(checker.instrument(), &map, &req, p);
+    let samples = walk(checker.instrument(), &map, &req, &p.waypoints);
     let away = |q: [f64; 2]| {
         (q[0] - s[0])
             .hypot(q[1] - s[1])
@@ -230,7 +236,7 @@ fn quality_against_taspaths_when_driven() {
                 let out = plan(&checker, &map, &req);
                 let p = out.found().unwrap_or_else(|| panic!("{}", out.reason()));
                 check_path(&checker, &map, &req, p).unwrap();
-                let driven = walk(checker.instrument(), &map, &req, p)
+                let driven = walk(checker.instrument(), &map, &req, &p.waypoints)
                     .iter()
                     .map(|s| s.1)
                     .fold(f64::INFINITY, f64::min);
@@ -249,15 +255,7 @@ fn quality_against_taspaths_when_driven() {
                 );
                 if k == 0 {
                     let their_t = drive_time(checker.instrument(), &req, &theirs);
-                    let their_path = PlannedPath {
-                        waypoints: theirs.clone(),
-                        direct: false,
-                        length_deg: 0.0,
-                        travel_time_s: their_t,
-                        min_clearance_m: 0.0,
-                        min_clearance_deg: 0.0,
-                    };
-                    let their_c = walk(checker.instrument(), &map, &req, &their_path)
+                    let their_c = walk(checker.instrument(), &map, &req, &theirs)
                         .iter()
                         .map(|s| s.1)
                         .fold(f64::INFINITY, f64::min);

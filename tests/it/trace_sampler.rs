@@ -47,7 +47,8 @@ fn done(shape: (f64, f64, Option<f64>), tau: f64) -> f64 {
             let peak = v.min((a * d).sqrt());
             let ramp = peak / a;
             let up = tau.min(ramp);
-            let cruise = (tau - ramp).clamp(0.0, total - 2.0 * ramp);
+            // A triangle profile has no cruise; its total can round below 2·ramp.
+            let cruise = (tau - ramp).clamp(0.0, (total - 2.0 * ramp).max(0.0));
             let down = (tau - (total - ramp)).max(0.0);
             0.5 * a * up * up + peak * cruise + peak * down - 0.5 * a * down * down
         }
@@ -154,11 +155,11 @@ pub fn walk(
     inst: &Instrument,
     map: &PlannerMap,
     req: &PlanRequest,
-    p: &PlannedPath,
+    waypoints: &[Pose],
 ) -> Vec<([f64; 2], f64)> {
     let (x, y) = (map.spec().x_axis, map.spec().y_axis);
     let mut out: Vec<([f64; 2], f64)> = Vec::new();
-    for w in p.waypoints.windows(2) {
+    for w in waypoints.windows(2) {
         for s in Drive::new(inst, &w[0], &w[1], req).samples(x, y) {
             if let Some((q, _)) = out.last() {
                 if (s[0] - q[0]).hypot(s[1] - q[1]) < 0.002 {
@@ -241,8 +242,25 @@ pub fn check_path(
     req: &PlanRequest,
     p: &PlannedPath,
 ) -> Result<(), String> {
-    let inst = checker.instrument();
-    for w in p.waypoints.windows(2) {
+    sweeps_pass(checker, req, &p.waypoints)?;
+    let sampled_min = leg_keeps(checker.instrument(), map, req, &p.waypoints)?;
+    let cell = map.spec().dx_deg.max(map.spec().dy_deg);
+    if (p.min_clearance_deg - sampled_min).abs() > cell {
+        return Err(format!(
+            "reported min_clearance_deg {:.3} but the sampled minimum is {sampled_min:.3}",
+            p.min_clearance_deg
+        ));
+    }
+    Ok(())
+}
+
+/// Every segment passes the exact sweep check in the request's mode, speeds and ramps.
+pub fn sweeps_pass(
+    checker: &StateChecker,
+    req: &PlanRequest,
+    waypoints: &[Pose],
+) -> Result<(), String> {
+    for w in waypoints.windows(2) {
         let mut cmd = DriveCommand::to_pose(w[0], &w[1]);
         cmd.mode = req.mode.clone();
         cmd.speeds = req.speeds;
@@ -252,35 +270,44 @@ pub fn check_path(
             return Err(format!("segment {} -> {}: {}", w[0], w[1], v.reason));
         }
     }
+    Ok(())
+}
+
+/// Walks the leg `waypoints` (planned in `map` from its first point to its last) and checks
+/// that away from its two ends (more than one cell) the driven clearance is at least
+/// min(required, clearance of the ends, widest passage between them) − one cell. Returns the
+/// sampled minimum.
+pub fn leg_keeps(
+    inst: &Instrument,
+    map: &PlannerMap,
+    req: &PlanRequest,
+    waypoints: &[Pose],
+) -> Result<f64, String> {
     let cell = map.spec().dx_deg.max(map.spec().dy_deg);
-    let (s, g) = (map.plane_of(&req.start), map.plane_of(&req.goal));
+    let (s, g) = (
+        map.plane_of(&waypoints[0]),
+        map.plane_of(waypoints.last().expect("a waypoint")),
+    );
     let ends = map
         .roadmap
         .clearance_at(s[0], s[1])
         .min(map.roadmap.clearance_at(g[0], g[1]));
     let required = inst.params.cspace.min_clearance_deg;
     let bound = required.min(ends).min(widest_passage(map, s, g)) - cell;
-    let samples = walk(inst, map, req, p);
     let mut sampled_min = f64::INFINITY;
-    for (q, c) in &samples {
-        sampled_min = sampled_min.min(*c);
+    for (q, c) in walk(inst, map, req, waypoints) {
+        sampled_min = sampled_min.min(c);
         let away = (q[0] - s[0])
             .hypot(q[1] - s[1])
             .min((q[0] - g[0]).hypot(q[1] - g[1]));
-        if away > cell && *c < bound {
+        if away > cell && c < bound {
             return Err(format!(
                 "driven clearance {c:.3} deg at ({:.3}, {:.3}) is below {bound:.3} deg",
                 q[0], q[1]
             ));
         }
     }
-    if (p.min_clearance_deg - sampled_min).abs() > cell {
-        return Err(format!(
-            "reported min_clearance_deg {:.3} but the sampled minimum is {sampled_min:.3}",
-            p.min_clearance_deg
-        ));
-    }
-    Ok(())
+    Ok(sampled_min)
 }
 
 /// Travel time of a path driven in the request's mode and speeds (sum of the segments'
