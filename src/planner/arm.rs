@@ -195,19 +195,9 @@ pub fn plan(
     if req.strategy == Strategy::Shortest {
         if let Some(t) = cs.trace_poses(&req.start, &req.goal) {
             if cs.trace_keeps(&t, need) && cg.trace_keeps(&t, need) {
-                let direct = ctx.sweep(&req.start, &req.goal);
-                if let Some(out) = ctx.stopped() {
+                let clearance = || cs.trace_clearance(&t).min(cg.trace_clearance(&t));
+                if let Some(out) = ctx.direct(req, (s, g), clearance) {
                     return out;
-                }
-                if direct.safe() {
-                    return PlanOutcome::Found(PlannedPath {
-                        waypoints: vec![req.start, req.goal],
-                        direct: true,
-                        length_deg: (g[0] - s[0]).hypot(g[1] - s[1]),
-                        travel_time_s: direct.duration_s,
-                        min_clearance_m: direct.min_clearance_m,
-                        min_clearance_deg: cs.trace_clearance(&t).min(cg.trace_clearance(&t)),
-                    });
                 }
             }
         }

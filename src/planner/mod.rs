@@ -214,6 +214,32 @@ impl Ctx<'_> {
 
 impl Ctx<'_> {
     /// The reason to stop planning, as an outcome (`None`: go on).
+    /// The direct move from `req.start` to `req.goal` (plane points `s`, `g`), whose driven
+    /// trace the caller found to keep the plane clearance: `Found` when its sweep is safe (with
+    /// `clearance_deg()`, the trace's clearance), `Undecided` when the budget ran out, `None`
+    /// when it is not safe.
+    fn direct(
+        &self,
+        req: &PlanRequest,
+        (s, g): ([f64; 2], [f64; 2]),
+        clearance_deg: impl FnOnce() -> f64,
+    ) -> Option<PlanOutcome> {
+        let direct = self.sweep(&req.start, &req.goal);
+        if let Some(out) = self.stopped() {
+            return Some(out);
+        }
+        direct.safe().then(|| {
+            PlanOutcome::Found(PlannedPath {
+                waypoints: vec![req.start, req.goal],
+                direct: true,
+                length_deg: (g[0] - s[0]).hypot(g[1] - s[1]),
+                travel_time_s: direct.duration_s,
+                min_clearance_m: direct.min_clearance_m,
+                min_clearance_deg: clearance_deg(),
+            })
+        })
+    }
+
     fn stopped(&self) -> Option<PlanOutcome> {
         self.budget.stopped().map(|stop| {
             PlanOutcome::Undecided(format!(
@@ -328,19 +354,8 @@ fn plan_plane(
     if req.strategy == Strategy::Shortest {
         if let Some(t) = cor.trace_poses(&req.start, &req.goal) {
             if cor.trace_keeps(&t, end_need(s, g)) {
-                let direct = ctx.sweep(&req.start, &req.goal);
-                if let Some(out) = ctx.stopped() {
+                if let Some(out) = ctx.direct(req, (s, g), || cor.trace_clearance(&t)) {
                     return out;
-                }
-                if direct.safe() {
-                    return PlanOutcome::Found(PlannedPath {
-                        waypoints: vec![req.start, req.goal],
-                        direct: true,
-                        length_deg: (g[0] - s[0]).hypot(g[1] - s[1]),
-                        travel_time_s: direct.duration_s,
-                        min_clearance_m: direct.min_clearance_m,
-                        min_clearance_deg: cor.trace_clearance(&t),
-                    });
                 }
             }
         }
