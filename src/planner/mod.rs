@@ -28,7 +28,9 @@ pub enum Strategy {
     /// Least travel time, keeping the configured minimum clearance in the plane.
     #[default]
     Shortest,
-    /// Wide berths: road-map edges near obstacles cost more, no shortcuts.
+    /// Wide berths: everywhere the path keeps what the road map keeps at the narrowest
+    /// passage of its route (less a quarter cell), not just the configured minimum;
+    /// shortcuts and waypoints within that, by least travel time.
     Clearance,
 }
 
@@ -462,10 +464,17 @@ fn plan_plane(
             }
         })
         .collect();
+    let berth = tagged
+        .windows(2)
+        .zip(&chord)
+        .filter(|(w, _)| w[0].1.is_some() && w[1].1.is_some())
+        .map(|(_, c)| *c)
+        .fold(f64::INFINITY, f64::min);
     let need = route::Need {
         required_deg: required,
         strategy: req.strategy,
         slack_deg: cor.slack_deg,
+        berth_deg: berth,
     };
     let pts = route::shorten(cor, &pts, &chord, need, &|| ctx.budget.stopped().is_some());
     if let Some(out) = ctx.stopped() {

@@ -7,8 +7,13 @@
 //! * `shortest`: min(min_clearance_deg, m(i, j)) − half a cell: the configured clearance, or
 //!   what the road map itself keeps there if that is less (end points, narrow passages), to
 //!   the map's resolution;
-//! * `clearance`: at least m(i, j) − a quarter cell (the wide berth of the road map), and
-//!   never less than `shortest` asks.
+//! * `clearance`: at least min(m(i, j), B) − a quarter cell, where B is the narrowest road-map
+//!   edge of the route (the chords to and from the road map left out): the berth the road map
+//!   keeps at the route's bottleneck, kept along the whole path; never less than `shortest`
+//!   asks. (It asked for m(i, j) itself before, the berth of the road map at each place: in
+//!   open areas that kept the path on the Voronoi bisector, far wider than its bottleneck,
+//!   and cost 7–9 % more travel time than TAS-Paths' path on the reference pair for no
+//!   larger minimum.)
 //!
 //! From each point the step goes either to the farthest point whose *trace* keeps the
 //! corridor (one segment), or to one of the farthest points whose *chord* keeps it, with
@@ -37,6 +42,9 @@ pub struct Need {
     pub strategy: Strategy,
     /// Half a cell, degrees.
     pub slack_deg: f64,
+    /// The narrowest road-map edge of the route (the chords to and from the road map left
+    /// out), degrees: the berth `clearance` keeps.
+    pub berth_deg: f64,
 }
 
 impl Need {
@@ -44,7 +52,7 @@ impl Need {
         let short = self.required_deg.min(m) - self.slack_deg;
         match self.strategy {
             Strategy::Shortest => short,
-            Strategy::Clearance => short.max(m - 0.5 * self.slack_deg),
+            Strategy::Clearance => short.max(m.min(self.berth_deg) - 0.5 * self.slack_deg),
         }
     }
 }

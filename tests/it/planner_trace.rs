@@ -197,8 +197,8 @@ fn workflow_pair_keeps_four_degrees_when_driven() {
 /// The README's quality table: the TAS-Paths pairs on `instrument.taspaths` (1° × 0.5°),
 /// driven simultaneously at the file's speeds and at a2 = 0.25, a4 = 1.5 deg/s. TAS-Paths'
 /// own waypoints for the first pair (`instrument.tas-paths-map.json`) are driven the same
-/// way. Our path must not take longer than theirs, and must keep the promised clearance on
-/// the trace.
+/// way. Our paths (both strategies) must not take longer than theirs, `clearance` must keep
+/// at least their driven clearance, and both must keep the promised clearance on the trace.
 #[test]
 fn quality_against_taspaths_when_driven() {
     let (Some(file), Some(json)) = (
@@ -263,8 +263,11 @@ fn quality_against_taspaths_when_driven() {
                         "; TAS-Paths {their_t:.1} s, {} waypoints, clearance {their_c:.2} deg",
                         theirs.len()
                     );
-                    if strategy == Strategy::Shortest {
-                        assert!(p.travel_time_s <= their_t, "{line}");
+                    // Both strategies are at least as fast as TAS-Paths' own path driven
+                    // the same way, and `clearance` keeps at least its driven clearance.
+                    assert!(p.travel_time_s <= their_t, "{line}");
+                    if strategy == Strategy::Clearance {
+                        assert!(driven >= their_c, "{line}");
                     }
                 }
                 eprintln!("{line}");
