@@ -229,7 +229,7 @@ pub fn plan(
                     && mg.roadmap.region_near(p[0], p[1]) == Some(rg)
             })
             .map(|p| {
-                let wide = cs.clearance(p).min(cg.clearance(p)) >= need;
+                let wide = cs.clears(p, need) && cg.clears(p, need);
                 let t =
                     pace.time_s(p[0] - s[0], p[1] - s[1]) + pace.time_s(g[0] - p[0], g[1] - p[1]);
                 (!wide, t, p)

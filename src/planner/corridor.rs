@@ -83,6 +83,12 @@ impl<'a> Corridor<'a> {
         self.map.roadmap.clearance_at(p[0], p[1])
     }
 
+    /// Whether the plane clearance at p is at least `need` degrees (`clearance(p) >= need`,
+    /// decided faster).
+    pub fn clears(&self, p: [f64; 2], need: f64) -> bool {
+        self.map.roadmap.clear_at(p[0], p[1], need)
+    }
+
     /// Whether the trace keeps `need` degrees (within `tol_deg`).
     pub fn trace_keeps(&self, t: &PlaneTrace, need: f64) -> bool {
         let rm = &self.map.roadmap;

@@ -215,7 +215,6 @@ impl Ctx<'_> {
 }
 
 impl Ctx<'_> {
-    /// The reason to stop planning, as an outcome (`None`: go on).
     /// The direct move from `req.start` to `req.goal` (plane points `s`, `g`), whose driven
     /// trace the caller found to keep the plane clearance: `Found` when its sweep is safe (with
     /// `clearance_deg()`, the trace's clearance), `Undecided` when the budget ran out, `None`
@@ -242,6 +241,7 @@ impl Ctx<'_> {
         })
     }
 
+    /// The reason to stop planning, as an outcome (`None`: go on).
     fn stopped(&self) -> Option<PlanOutcome> {
         self.budget.stopped().map(|stop| {
             PlanOutcome::Undecided(format!(

@@ -351,6 +351,13 @@ impl Roadmap {
         self.boundary.distance([x_deg, y_deg])
     }
 
+    /// Whether motor angles (x, y) lie at least `need` degrees from the forbidden region, i.e.
+    /// `clearance_at(x, y) >= need`, decided without finding the nearest boundary piece (the
+    /// descent stops at the first piece closer than `need`, and skips all farther boxes).
+    pub fn clear_at(&self, x_deg: f64, y_deg: f64, need: f64) -> bool {
+        !self.boundary.within([x_deg, y_deg], [x_deg, y_deg], need)
+    }
+
     /// The plane clearance along the straight move a → b: the exact distance of the segment
     /// from the forbidden boundary, degrees.
     pub fn min_clearance_along(&self, a: [f64; 2], b: [f64; 2]) -> f64 {
