@@ -2,9 +2,9 @@
 //! shed with RESOURCE_EXHAUSTED. A tower layer ahead of tonic, so that a call waits or is
 //! refused *before* its message is read and decoded (that is where hostile memory went).
 //!
-//! - **heavy** calls (`ValidateMoves`, `EvaluateTargets`, `PlanPath`, `RenderConfigSpace`,
-//!   `UpdateObstacles`, and a `ValidateMove` whose inline check ran out of its small step
-//!   allowance) run on the engine's work pool. At most `heavy_slots` run at once; up to
+//! - **heavy** calls (`ValidateMoves`, `EvaluateTargets`, `RenderConfigSpace`,
+//!   `UpdateObstacles`, and a `ValidateMove` or `PlanPath` whose inline attempt ran out of its
+//!   small allowance) run on the engine's work pool. At most `heavy_slots` run at once; up to
 //!   `heavy_queue` more wait (within their gRPC deadline, at most [`MAX_QUEUE_WAIT`]); the
 //!   rest are refused at once.
 //! - **light** calls (everything else of the service) run inline on the async workers: every
@@ -54,8 +54,9 @@ fn method(path: &str) -> Option<&str> {
 /// The gate of a method of the service.
 pub fn class(method: &str) -> Class {
     match method {
-        "ValidateMoves" | "EvaluateTargets" | "PlanPath" | "RenderConfigSpace"
-        | "UpdateObstacles" => Class::Heavy,
+        "ValidateMoves" | "EvaluateTargets" | "RenderConfigSpace" | "UpdateObstacles" => {
+            Class::Heavy
+        }
         _ => Class::Light,
     }
 }

@@ -61,10 +61,10 @@ impl<U: prost::Message + prost::Name + Default> Decoder for GuardDecoder<U> {
         // tonic hands over the whole message in one contiguous buffer; were it not, the
         // count would need a copy.
         let counted = if buf.chunk().len() == buf.remaining() {
-            wire::check(&U::full_name(), buf.chunk())
+            wire::check_in(U::PACKAGE, U::NAME, buf.chunk())
         } else {
             let copy = buf.copy_to_bytes(buf.remaining());
-            return match wire::check(&U::full_name(), &copy) {
+            return match wire::check_in(U::PACKAGE, U::NAME, &copy) {
                 Ok(()) => U::decode(copy)
                     .map(Some)
                     .map_err(|e| malformed(&e.to_string())),

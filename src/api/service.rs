@@ -33,6 +33,13 @@ pub struct Service {
 /// Steps a `ValidateMove` may take inline on an async worker (well under a millisecond);
 /// a check that needs more moves to the work pool with the full budget.
 pub const INLINE_STEPS: u64 = 2_000;
+/// A `PlanPath` is first tried inline on an async worker, with this many sweep steps in all
+/// and [`INLINE_PLAN_TIME`], when its maps are built and need no wait; one that needs more
+/// (or a map) goes to the work pool with the full budget. Most plans take about a
+/// millisecond, and an async worker is then held no longer than a hop to the pool would
+/// delay the answer.
+pub const INLINE_PLAN_STEPS: u64 = 20_000;
+pub const INLINE_PLAN_TIME: Duration = Duration::from_millis(3);
 /// Commands converted, checked and encoded together in a `ValidateMoves` call.
 const CHUNK: usize = 256;
 
@@ -282,23 +289,30 @@ impl GuardService for Service {
         &self,
         req: Request<pb::PlanPathRequest>,
     ) -> Result<Response<pb::PlanPathResponse>, Status> {
-        let guard = self.guard.clone();
         let deadline = deadline_of(req.metadata().as_ref());
-        let r = req.into_inner();
-        let metrics = self.metrics.clone();
-        let resp = self
+        let inst = self.guard.snapshot().instrument.clone();
+        let (preq, fmt) = plan_request(&inst, req.get_ref())?;
+        let answer = |out: PlanOutcome, ver: Versions| {
+            if let PlanOutcome::Invalid(e) = &out {
+                return Err(motion("", e));
+            }
+            self.metrics.plan(convert::pb_plan_outcome(&out));
+            Ok(Response::new(plan_response(&inst, &out, fmt, &ver)))
+        };
+        // Inline when short and ready (the common plan keeps its latency), on the pool when not.
+        let inline = Budget::new(INLINE_STEPS, INLINE_PLAN_STEPS)
+            .with_deadline(std::time::Instant::now() + INLINE_PLAN_TIME);
+        if let Some((out, ver)) = self.guard.plan_now(&preq, &inline) {
+            return answer(out, ver);
+        }
+        let _slot = self.gates.heavy(deadline).await?;
+        let guard = self.guard.clone();
+        let (out, ver) = self
             .work(deadline, move |budget| {
-                let inst = guard.snapshot().instrument.clone();
-                let (req, fmt) = plan_request(&inst, &r)?;
-                let (out, ver) = guard.plan(&req, MAP_WAIT, budget).map_err(engine)?;
-                if let PlanOutcome::Invalid(e) = &out {
-                    return Err(motion("", e));
-                }
-                metrics.plan(convert::pb_plan_outcome(&out));
-                Ok(plan_response(&inst, &out, fmt, &ver))
+                guard.plan(&preq, MAP_WAIT, budget).map_err(engine)
             })
             .await?;
-        Ok(Response::new(resp))
+        answer(out, ver)
     }
 
     async fn evaluate_targets(

@@ -79,6 +79,8 @@ struct Msg {
 struct Schema {
     messages: Vec<Msg>,
     by_name: HashMap<String, usize>,
+    /// The same, by package and then name within it.
+    by_package: HashMap<String, HashMap<String, usize>>,
 }
 
 fn schema() -> &'static Schema {
@@ -104,6 +106,8 @@ fn build(fds: &FileDescriptorSet) -> Schema {
             out.push((name, d));
         }
     }
+    // The package of each entry of `all`, to find messages by prost's (PACKAGE, NAME).
+    let mut packages = Vec::new();
     for f in &fds.file {
         let pkg = if f.package().is_empty() {
             String::new()
@@ -111,11 +115,20 @@ fn build(fds: &FileDescriptorSet) -> Schema {
             format!(".{}", f.package())
         };
         collect(&pkg, &f.message_type, &mut all);
+        packages.resize(all.len(), f.package());
     }
     let mut s = Schema::default();
     for (i, (name, _)) in all.iter().enumerate() {
-        s.by_name
-            .insert(name.trim_start_matches('.').to_string(), i);
+        let full = name.trim_start_matches('.');
+        s.by_name.insert(full.to_string(), i);
+        let package = packages[i];
+        let short = full
+            .strip_prefix(package)
+            .map_or(full, |r| r.trim_start_matches('.'));
+        s.by_package
+            .entry(package.to_string())
+            .or_default()
+            .insert(short.to_string(), i);
     }
     for (name, d) in &all {
         let full = name.trim_start_matches('.');
@@ -143,6 +156,10 @@ fn build(fds: &FileDescriptorSet) -> Schema {
                 }
             })
             .collect();
+        assert!(
+            d.field.len() <= MAX_FIELDS,
+            "{full} has more than {MAX_FIELDS} fields"
+        );
         s.messages.push(Msg {
             fields,
             ..Msg::default()
@@ -251,21 +268,30 @@ fn skip_value(b: &[u8], i: &mut usize, number: u32, wt: u8, depth: u32) -> Resul
     }
 }
 
-fn join(path: &str, name: &str) -> String {
-    if path.is_empty() {
-        name.to_string()
-    } else {
-        format!("{path}.{name}")
+impl WireError {
+    /// The error of a field inside `outer` (a field name, with its index in a list).
+    fn within(self, outer: String) -> WireError {
+        match self {
+            WireError::TooMany { field, limit } => WireError::TooMany {
+                field: format!("{outer}.{field}"),
+                limit,
+            },
+            e => e,
+        }
     }
 }
 
-fn walk(s: &Schema, m: usize, b: &[u8], path: &str, depth: u32) -> Result<(), WireError> {
+/// Most fields a message of the schema has (checked when the schema is built), so that the
+/// walk counts on the stack: it allocates nothing unless it refuses.
+const MAX_FIELDS: usize = 64;
+
+fn walk(s: &Schema, m: usize, b: &[u8], depth: u32) -> Result<(), WireError> {
     if depth > MAX_DEPTH {
         return Err(WireError::Malformed("messages nested too deeply".into()));
     }
     let msg = &s.messages[m];
-    // Elements seen per repeated field (a message has few fields).
-    let mut seen = vec![0usize; msg.fields.len()];
+    // Elements seen per repeated field.
+    let mut seen = [0usize; MAX_FIELDS];
     let mut i = 0;
     while i < b.len() {
         let (number, wt) = key(b, &mut i)?;
@@ -283,7 +309,7 @@ fn walk(s: &Schema, m: usize, b: &[u8], path: &str, depth: u32) -> Result<(), Wi
             seen[fi] = index.saturating_add(n);
             if seen[fi] > f.limit {
                 return Err(WireError::TooMany {
-                    field: join(path, &f.name),
+                    field: f.name.clone(),
                     limit: f.limit,
                 });
             }
@@ -292,12 +318,13 @@ fn walk(s: &Schema, m: usize, b: &[u8], path: &str, depth: u32) -> Result<(), Wi
             if s.messages[sub].counts {
                 let mut j = start;
                 let n = varint(b, &mut j)? as usize;
-                let here = if f.repeated {
-                    join(path, &format!("{}[{index}]", f.name))
-                } else {
-                    join(path, &f.name)
-                };
-                walk(s, sub, &b[j..j + n], &here, depth + 1)?;
+                walk(s, sub, &b[j..j + n], depth + 1).map_err(|e| {
+                    e.within(if f.repeated {
+                        format!("{}[{index}]", f.name)
+                    } else {
+                        f.name.clone()
+                    })
+                })?;
             }
         }
     }
@@ -309,8 +336,26 @@ fn walk(s: &Schema, m: usize, b: &[u8], path: &str, depth: u32) -> Result<(), Wi
 pub fn check(message: &str, bytes: &[u8]) -> Result<(), WireError> {
     let s = schema();
     match s.by_name.get(message) {
-        Some(&m) if s.messages[m].counts && s.messages[m].request => walk(s, m, bytes, "", 0),
-        _ => Ok(()),
+        Some(&m) => walk_request(s, m, bytes),
+        None => Ok(()),
+    }
+}
+
+fn walk_request(s: &Schema, m: usize, bytes: &[u8]) -> Result<(), WireError> {
+    if s.messages[m].counts && s.messages[m].request {
+        walk(s, m, bytes, 0)
+    } else {
+        Ok(())
+    }
+}
+
+/// [`check`] by package and name (prost's `Name::PACKAGE` and `Name::NAME`), without building
+/// the full name.
+pub fn check_in(package: &str, name: &str, bytes: &[u8]) -> Result<(), WireError> {
+    let s = schema();
+    match s.by_package.get(package).and_then(|p| p.get(name)) {
+        Some(&m) => walk_request(s, m, bytes),
+        None => Ok(()),
     }
 }
 
@@ -321,6 +366,32 @@ mod tests {
 
     fn cmd() -> pb::DriveCommand {
         pb::DriveCommand::default()
+    }
+
+    #[test]
+    fn requests_are_found_by_prosts_package_and_name() {
+        use prost::Name;
+        let s = schema();
+        let by = |p: &str, n: &str| s.by_package.get(p).and_then(|m| m.get(n)).copied();
+        assert_eq!(
+            by(
+                pb::ValidateMovesRequest::PACKAGE,
+                pb::ValidateMovesRequest::NAME
+            ),
+            s.by_name.get("tasguard.v1.ValidateMovesRequest").copied()
+        );
+        assert!(by(
+            pb::ValidateMoveRequest::PACKAGE,
+            pb::ValidateMoveRequest::NAME
+        )
+        .is_some());
+        // A list over its limit is refused through either door.
+        let big = pb::ValidateMovesRequest {
+            commands: vec![cmd(); BATCH + 1],
+        }
+        .encode_to_vec();
+        assert!(check_in("tasguard.v1", "ValidateMovesRequest", &big).is_err());
+        assert!(check("tasguard.v1.ValidateMovesRequest", &big).is_err());
     }
 
     #[test]

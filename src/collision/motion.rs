@@ -14,6 +14,11 @@ pub trait Motion {
     fn pose_at(&self, t: f64) -> Pose;
     /// An upper bound of each axis' speed over the whole motion, rad/s.
     fn max_speed_rad(&self) -> [f64; 6];
+    /// When each axis has stopped for good, seconds (an upper bound: it does not move
+    /// afterwards). The default is the end of the whole motion.
+    fn moving_until_s(&self) -> [f64; 6] {
+        [self.duration_s(); 6]
+    }
     /// |q_k(t2) − q_k(t1)| per axis, radians.
     fn travel_rad(&self, t1: f64, t2: f64) -> [f64; 6] {
         let (a, b) = (self.pose_at(t1), self.pose_at(t2));
@@ -36,6 +41,9 @@ impl Motion for Trajectory {
     }
     fn max_speed_rad(&self) -> [f64; 6] {
         Trajectory::max_speed_rad(self)
+    }
+    fn moving_until_s(&self) -> [f64; 6] {
+        self.end_times_s()
     }
     fn travel_rad(&self, t1: f64, t2: f64) -> [f64; 6] {
         Trajectory::travel_rad(self, t1, t2)

@@ -250,11 +250,17 @@ pub fn check_path_within(checker: &StateChecker, traj: &impl Motion, budget: &Bu
     let total = traj.duration_s();
     let tol = inst.params.motion.contact_tolerance_m;
     let omega = traj.max_speed_rad();
-    let rates: Vec<f64> = inst
-        .pairs
-        .iter()
-        .map(|p| (0..6).map(|k| p.lever_m[k] * omega[k]).sum())
-        .collect();
+    let until = traj.moving_until_s();
+    // The rate bound of a pair's distance change after `t`, m/s: only the axes still moving
+    // count (after a dog-leg's fast axis has arrived, the slow one alone).
+    let rate_after = |p: usize, t: f64| -> f64 {
+        let lever = &inst.pairs[p].lever_m;
+        (0..6)
+            .filter(|&k| until[k] > t)
+            .map(|k| lever[k] * omega[k])
+            .sum()
+    };
+    let rates: Vec<f64> = (0..inst.pairs.len()).map(|p| rate_after(p, 0.0)).collect();
     let frac = |t: f64| {
         if total > 0.0 {
             (t / total).clamp(0.0, 1.0)
@@ -285,18 +291,36 @@ pub fn check_path_within(checker: &StateChecker, traj: &impl Motion, budget: &Bu
     };
     // Largest t' with Σ L_k |q_k(t') - q_k(t)| <= d - tol/2, or `None` when the pair stays
     // clear to the end. Every axis moves monotonically, so the lever distance swept over
-    // [t, t'] is exactly `lever_sum(p, t, t')`: the rate bound gives a safe first step, a
-    // galloping search along the real trajectory (axes that wait, have arrived or crawl)
-    // extends it, and a short bisection tightens it. The number of steps therefore follows
-    // the travel, not the ratio of the fastest to the slowest axis.
+    // [t, t'] is exactly `lever_sum(p, t, t')`, and every t' found below keeps it within the
+    // room. The rate bound gives a safe first step; it is extended along the real trajectory
+    // (exact at once when every axis runs at constant speed throughout, the common case). If
+    // it stays loose (axes that wait, have arrived or crawl), a galloping search extends it and
+    // a short bisection tightens it, so the number of steps follows the travel, not the ratio
+    // of the fastest to the slowest axis.
     let advance = |p: usize, t: f64, d: f64| -> Option<f64> {
         let room = d - 0.5 * tol;
-        if lever_sum(p, t, total) <= room || rates[p] <= 0.0 {
+        let rate = rate_after(p, t);
+        if rate <= 0.0 {
             return None;
         }
-        let mut lo = t + room / rates[p];
-        if lo >= total {
-            return Some(total);
+        let mut lo = t + room / rate;
+        for _ in 0..3 {
+            if lo >= total {
+                return None;
+            }
+            let g = lever_sum(p, t, lo);
+            if g >= 0.999 * room {
+                return Some(lo);
+            }
+            // Still within the room: after `lo` the pair changes at most at its rate there.
+            let rate = rate_after(p, lo);
+            if rate <= 0.0 {
+                return None;
+            }
+            lo += (room - g) / rate;
+        }
+        if lo >= total || lever_sum(p, t, total) <= room {
+            return None;
         }
         let mut step = lo - t;
         let mut hi = total;
@@ -325,8 +349,10 @@ pub fn check_path_within(checker: &StateChecker, traj: &impl Motion, budget: &Bu
     for (p, last) in last_exact.iter_mut().enumerate() {
         checker.ensure_pair(p, &mut s);
         let bound = checker.pair_bound(p, &s);
-        if bound - 0.5 * tol >= lever_sum(p, 0.0, total) {
-            continue; // clear for the whole motion
+        // Clear for the whole motion: by the rate bound (cheap), else by the exact travel.
+        let room = bound - 0.5 * tol;
+        if room >= rates[p] * total || room >= lever_sum(p, 0.0, total) {
+            continue;
         }
         queries += 1;
         let d = checker.pair_exact(p, &s);
@@ -410,7 +436,8 @@ pub fn check_path_within(checker: &StateChecker, traj: &impl Motion, budget: &Bu
         }
         checker.ensure_pair(p, &mut s);
         let bound = checker.pair_bound(p, &s);
-        if bound - 0.5 * tol >= lever_sum(p, t, total) {
+        // Clear to the end by the rate bound (cheap); the exact travel is `advance`'s to test.
+        if bound - 0.5 * tol >= rate_after(p, t) * (total - t) {
             continue;
         }
         // A tight AABB bound is a valid distance lower bound: step on it and save the query.

@@ -15,7 +15,7 @@ use crate::collision::{
     check_batch_within, check_motion_within, Budget, DriveCommand, MotionError, MotionMode, Verdict,
 };
 use crate::model::Pose;
-use crate::planner::{map_at, off_plane_axis, plan_with, PlanOutcome, PlanRequest};
+use crate::planner::{map_at, maps_ready, off_plane_axis, plan_with, PlanOutcome, PlanRequest};
 
 /// What an answer was computed against: the obstacle set always, the road map when one was
 /// used.
@@ -175,6 +175,23 @@ impl Guard {
         self.wait_for_map(0, wait)
             .and_then(MappedSnapshot::new)
             .ok_or_else(|| self.not_ready("the road map is being built; retry in 1 s"))
+    }
+
+    /// A plan answered at once: no wait for a map, no map built (at another value of the
+    /// off-plane arm), and no more work than `budget` (give it a short deadline). `None` when
+    /// it would need any of these: plan with [`Guard::plan`] then (on the work pool). An
+    /// answer is the one [`Guard::plan`] gives, since the planner is deterministic.
+    pub fn plan_now(&self, req: &PlanRequest, budget: &Budget) -> Option<(PlanOutcome, Versions)> {
+        let m = MappedSnapshot::new(self.snapshot())?;
+        let tag = m.snapshot.obstacles_version;
+        if !maps_ready(&m.map.map, &m.map.arm_maps, tag, req) {
+            return None;
+        }
+        match m.plan(req, budget) {
+            PlanOutcome::Undecided(_) => None,
+            PlanOutcome::NoPath(_) if m.stale() => None,
+            out => Some((out, m.versions())),
+        }
     }
 
     /// Plans on the newest map, verified against the newest obstacles. A map older than the

@@ -79,6 +79,12 @@ impl ArmMaps {
         self.entries.lock().unwrap_or_else(|e| e.into_inner())
     }
 
+    /// True when the map at `value_deg` for obstacles `tag` is cached.
+    pub fn contains(&self, value_deg: f64, tag: u64) -> bool {
+        let key = value_deg.to_bits();
+        self.lock().iter().any(|(v, t, _)| *v == key && *t == tag)
+    }
+
     /// The map like `main` (same plane, resolution and held angles) with the off-plane arm
     /// at `value_deg`, for obstacles `tag`: from the cache, or built now (on the current rayon
     /// pool; the lock is not held while building, so two threads asking at once may both
@@ -144,6 +150,16 @@ pub fn map_at<'a>(
     maps.get(checker, main, value_deg, tag)
         .map(MapRef::Cached)
         .map_err(|e| format!("the plane map with {o} at {value_deg:.3} deg failed to build: {e}"))
+}
+
+/// True when planning `req` builds no map: the main map or the cache has one at the start's
+/// and at the goal's value of the off-plane arm.
+pub fn maps_ready(main: &PlannerMap, maps: &ArmMaps, tag: u64, req: &PlanRequest) -> bool {
+    let o = off_plane_axis(main);
+    let base = main.spec().base.get(o);
+    [req.start.get(o), req.goal.get(o)]
+        .into_iter()
+        .all(|v| (base - v).abs() <= SAME_ARM_DEG || maps.contains(v, tag))
 }
 
 /// The maps for a request: at the start's value of the off-plane arm, and at the goal's when

@@ -11,7 +11,7 @@ mod arm;
 mod corridor;
 mod route;
 
-pub use arm::{map_at, off_plane_axis, ArmMaps, MapRef, ARM_MAP_CAPACITY};
+pub use arm::{map_at, maps_ready, off_plane_axis, ArmMaps, MapRef, ARM_MAP_CAPACITY};
 pub use corridor::Corridor;
 
 use crate::collision::{

@@ -364,3 +364,50 @@ fn store_errors_name_the_file() {
         "names the file: {text}"
     );
 }
+
+/// PlanPath first tries the plan inline (`Guard::plan_now`, a short budget, no wait, no map
+/// built). Its answer is the pool's (`Guard::plan`); it defers (`None`) when the budget is
+/// too short or a map at another value of the off-plane arm would have to be built first,
+/// and answers inline once that map is cached.
+#[test]
+fn inline_plans_answer_as_the_pool_would_or_defer() {
+    let dir = tempfile::tempdir().unwrap();
+    let g = crate::common::open_guard(dir.path(), crate::common::coarse_default());
+    let wait = Duration::from_secs(60);
+    g.mapped(wait).expect("a road map");
+    let mut start = g.snapshot().instrument().current;
+    start.set(Axis::A2, 90.0);
+    start.set(Axis::A4, -90.0);
+    let mut goal = start;
+    goal.set(Axis::A2, 60.0);
+    goal.set(Axis::A4, 60.0);
+    let req = PlanRequest::new(start, goal);
+
+    let (now, _) = g
+        .plan_now(&req, &Budget::default())
+        .expect("answered inline");
+    let (pool, _) = g.plan(&req, wait, &Budget::default()).unwrap();
+    let (a, b) = (now.found().expect("a detour"), pool.found().unwrap());
+    assert!(!a.direct, "the direct swing crosses the shielding");
+    assert_eq!(a.waypoints, b.waypoints);
+    assert_eq!(a.travel_time_s, b.travel_time_s);
+    assert_eq!(a.min_clearance_deg, b.min_clearance_deg);
+
+    // Out of budget inline: deferred to the pool, never an undecided answer.
+    assert!(g.plan_now(&req, &Budget::new(2, 2)).is_none());
+
+    // The analyser arm 5° lower at the goal needs the map at that a6: deferred until built.
+    let mut arm_goal = goal;
+    arm_goal.set(Axis::A6, goal.get(Axis::A6) - 5.0);
+    let arm_req = PlanRequest::new(start, arm_goal);
+    assert!(g.plan_now(&arm_req, &Budget::default()).is_none());
+    let (pool, _) = g.plan(&arm_req, wait, &Budget::default()).unwrap();
+    let (now, _) = g
+        .plan_now(&arm_req, &Budget::default())
+        .expect("inline once the map is cached");
+    assert_eq!(now.name(), pool.name());
+    assert_eq!(
+        now.found().map(|p| p.waypoints.clone()),
+        pool.found().map(|p| p.waypoints.clone())
+    );
+}
