@@ -77,6 +77,8 @@ pub struct Gates {
     heavy_queue: usize,
     waiting: AtomicUsize,
     light: Arc<Semaphore>,
+    /// Plans tried inline on the async workers at once (one per worker thread).
+    inline_plans: Arc<Semaphore>,
 }
 
 /// A held slot; released on drop.
@@ -90,7 +92,16 @@ impl Gates {
             heavy_queue,
             waiting: AtomicUsize::new(0),
             light: Arc::new(Semaphore::new(LIGHT_SLOTS)),
+            inline_plans: Arc::new(Semaphore::new(
+                std::thread::available_parallelism().map_or(1, |n| n.get()),
+            )),
         })
+    }
+
+    /// A slot to try a plan inline on an async worker, if one is free (else plan on the
+    /// pool): at most one such plan per worker thread, so bounded inline work never queues.
+    pub fn inline_plan(&self) -> Option<Slot> {
+        self.inline_plans.clone().try_acquire_owned().ok().map(Slot)
     }
 
     /// A heavy slot, waiting in the bounded queue until `deadline` (at most

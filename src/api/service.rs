@@ -33,13 +33,12 @@ pub struct Service {
 /// Steps a `ValidateMove` may take inline on an async worker (well under a millisecond);
 /// a check that needs more moves to the work pool with the full budget.
 pub const INLINE_STEPS: u64 = 2_000;
-/// A `PlanPath` is first tried inline on an async worker, with this many sweep steps in all
-/// and [`INLINE_PLAN_TIME`], when its maps are built and need no wait; one that needs more
-/// (or a map) goes to the work pool with the full budget. Most plans take about a
-/// millisecond, and an async worker is then held no longer than a hop to the pool would
-/// delay the answer.
+/// A `PlanPath` is first tried inline on an async worker (at most one per worker thread at
+/// once), with this many sweep steps in all and [`INLINE_PLAN_TIME`], when its maps are built
+/// and need no wait; one that needs more (or a map) goes to the work pool with the full
+/// budget. Most plans take about a millisecond.
 pub const INLINE_PLAN_STEPS: u64 = 20_000;
-pub const INLINE_PLAN_TIME: Duration = Duration::from_millis(3);
+pub const INLINE_PLAN_TIME: Duration = Duration::from_millis(5);
 /// Commands converted, checked and encoded together in a `ValidateMoves` call.
 const CHUNK: usize = 256;
 
@@ -300,10 +299,12 @@ impl GuardService for Service {
             Ok(Response::new(plan_response(&inst, &out, fmt, &ver)))
         };
         // Inline when short and ready (the common plan keeps its latency), on the pool when not.
-        let inline = Budget::new(INLINE_STEPS, INLINE_PLAN_STEPS)
-            .with_deadline(std::time::Instant::now() + INLINE_PLAN_TIME);
-        if let Some((out, ver)) = self.guard.plan_now(&preq, &inline) {
-            return answer(out, ver);
+        if let Some(_inline) = self.gates.inline_plan() {
+            let inline = Budget::new(INLINE_STEPS, INLINE_PLAN_STEPS)
+                .with_deadline(std::time::Instant::now() + INLINE_PLAN_TIME);
+            if let Some((out, ver)) = self.guard.plan_now(&preq, &inline) {
+                return answer(out, ver);
+            }
         }
         let _slot = self.gates.heavy(deadline).await?;
         let guard = self.guard.clone();

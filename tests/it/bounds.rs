@@ -405,7 +405,7 @@ fn inline_plans_answer_as_the_pool_would_or_defer() {
     let (now, _) = g
         .plan_now(&arm_req, &Budget::default())
         .expect("inline once the map is cached");
-    assert_eq!(now.name(), pool.name());
+    assert_eq!(std::mem::discriminant(&now), std::mem::discriminant(&pool));
     assert_eq!(
         now.found().map(|p| p.waypoints.clone()),
         pool.found().map(|p| p.waypoints.clone())
