@@ -67,6 +67,32 @@ pub fn shorten(
     need: Need,
     stop: &dyn Fn() -> bool,
 ) -> Vec<[f64; 2]> {
+    // Two greedy walks: always the farthest point whose trace keeps the corridor, or the
+    // cheapest of it and two nearer ones. Neither is best everywhere (the farthest can lie past
+    // a turn the rest must undo; a nearer one can cost a staircase later), so the one with the
+    // least travel time plus the stop penalty is taken.
+    let far = walk(cor, pts, chord, need, stop, false);
+    let near = walk(cor, pts, chord, need, stop, true);
+    let total = |w: &[[f64; 2]]| {
+        w.windows(2).map(|s| cor.time_s(s[0], s[1])).sum::<f64>()
+            + STOP_PENALTY_S * w.len().saturating_sub(2) as f64
+    };
+    if total(&near) < total(&far) {
+        near
+    } else {
+        far
+    }
+}
+
+/// One greedy walk of [`shorten`]; `nearer`: also try two nearer trace-keeping points per step.
+fn walk(
+    cor: &Corridor<'_>,
+    pts: &[[f64; 2]],
+    chord: &[f64],
+    need: Need,
+    stop: &dyn Fn() -> bool,
+    nearer: bool,
+) -> Vec<[f64; 2]> {
     let n = pts.len();
     debug_assert_eq!(chord.len() + 1, n);
     let pace = cor.pace();
@@ -96,10 +122,19 @@ pub fn shorten(
         // unsigned, decided to within tol): such a step takes the next point only (a road-map
         // edge, or a retraction the sweep check verified), never a shortcut.
         let usable = |j: usize| j == i + 1 || need_to(j) >= 2.0 * cor.tol_deg;
-        let a = farthest(i, n, |j| usable(j) && cor.keeps(pts[i], pts[j], need_to(j)));
+        let keeps = |j: usize| usable(j) && cor.keeps(pts[i], pts[j], need_to(j));
+        let a = farthest(i, n, keeps);
         let floor = a.unwrap_or(i);
         let cost = |w: &[[f64; 2]], j: usize| {
-            let mut t = rest[j] + STOP_PENALTY_S * w.len() as f64;
+            let last = pts[n - 1];
+            // The rest of the road-map path; the nearer walk also trusts the straight rest
+            // (a nearer point's road-map rest can run past the turn the farthest one lies at).
+            let ahead = if nearer {
+                rest[j].min(pace.time_s(last[0] - pts[j][0], last[1] - pts[j][1]))
+            } else {
+                rest[j]
+            };
+            let mut t = ahead + STOP_PENALTY_S * w.len() as f64;
             let mut p = pts[i];
             for q in w {
                 t += cor.time_s(p, *q);
@@ -118,6 +153,21 @@ pub fn shorten(
             .filter_map(|j| cor.follow(pts[i], pts[j], need_to(j)).map(|w| (j, w)))
             .map(|(j, w)| (cost(&w, j), j, w))
             .min_by(|x, y| x.0.total_cmp(&y.0));
+        // The farthest point whose trace keeps the corridor, or a nearer one that does if it
+        // is cheaper (the farthest can lie past a turn the rest of the path must undo).
+        let a = a.filter(|_| nearer).map_or(a, |ja| {
+            let best = (1..CHORD_CANDIDATES)
+                .map(|k| ja - (ja - i - 1) * k / CHORD_CANDIDATES)
+                .filter(|&j| j > i && j < ja && keeps(j))
+                .fold(ja, |best, j| {
+                    if cost(&[pts[j]], j) < cost(&[pts[best]], best) {
+                        j
+                    } else {
+                        best
+                    }
+                });
+            Some(best)
+        });
         match (a, b) {
             (Some(ja), Some((cb, jb, w))) if cb < cost(&[pts[ja]], ja) => {
                 out.extend(w);
