@@ -6,7 +6,7 @@ use std::path::Path;
 
 use toml::de::{DeTable, DeValue};
 
-use crate::model::{Instrument, InstrumentParams, ModelError};
+use crate::model::{FieldPath, Instrument, InstrumentParams, ModelError, Segment};
 
 /// The default instrument, embedded in the binary.
 pub const DEFAULT_INSTRUMENT_TOML: &str = include_str!("../config/default-instrument.toml");
@@ -57,59 +57,38 @@ fn key_on_line(text: &str, line: usize) -> Option<String> {
     Some(k.trim().trim_matches('"').to_string())
 }
 
-enum Seg<'a> {
-    Key(&'a str),
-    Idx(usize),
-}
-
-fn segments(path: &str) -> Vec<Seg<'_>> {
-    let mut out = Vec::new();
-    for part in path.split('.') {
-        let (name, mut rest) = part.split_once('[').map_or((part, ""), |(n, r)| (n, r));
-        if !name.is_empty() {
-            out.push(Seg::Key(name));
-        }
-        while let Some((idx, tail)) = rest.split_once(']') {
-            if let Ok(i) = idx.parse() {
-                out.push(Seg::Idx(i));
-            }
-            rest = tail.strip_prefix('[').unwrap_or("");
-        }
-    }
-    out
-}
-
 /// Line of the deepest existing element of a key path (`bodies[3].cylinder.radius_m`).
-pub fn line_of_key(text: &str, path: &str) -> Option<usize> {
+pub fn line_of_key(text: &str, path: &FieldPath) -> Option<usize> {
     let doc = DeTable::parse(text).ok()?;
     let mut span = None;
     let mut value: Option<&DeValue> = None;
     let mut table: Option<&DeTable> = Some(doc.get_ref());
-    for seg in segments(path) {
-        match seg {
-            Seg::Key(k) => {
-                let t = match (table, value) {
-                    (Some(t), _) => t,
-                    (None, Some(DeValue::Table(t))) => t,
-                    _ => break,
-                };
-                let Some((key, v)) = t.iter().find(|(key, _)| key.get_ref().as_ref() == k) else {
-                    break;
-                };
-                span = Some(key.span().start);
-                value = Some(v.get_ref());
-                table = None;
-            }
-            Seg::Idx(i) => {
+    for seg in path.segments() {
+        let k = match seg {
+            Segment::Key(k) => k.as_ref(),
+            Segment::Axis(a) => a.name(),
+            Segment::Index(i) => {
                 let Some(DeValue::Array(arr)) = value else {
                     break;
                 };
-                let Some(v) = arr.get(i) else { break };
+                let Some(v) = arr.get(*i) else { break };
                 span = Some(v.span().start);
                 value = Some(v.get_ref());
                 table = None;
+                continue;
             }
-        }
+        };
+        let t = match (table, value) {
+            (Some(t), _) => t,
+            (None, Some(DeValue::Table(t))) => t,
+            _ => break,
+        };
+        let Some((key, v)) = t.iter().find(|(key, _)| key.get_ref().as_ref() == k) else {
+            break;
+        };
+        span = Some(key.span().start);
+        value = Some(v.get_ref());
+        table = None;
     }
     span.map(|s| line_of(text, s))
 }
@@ -131,7 +110,7 @@ fn model_error(text: Option<&str>, file: &str, e: ModelError) -> ConfigError {
     ConfigError {
         file: file.to_string(),
         line: text.and_then(|t| line_of_key(t, &e.path)),
-        key: Some(e.path),
+        key: Some(e.path.to_string()),
         message: e.message,
     }
 }

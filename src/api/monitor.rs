@@ -12,10 +12,10 @@ use tonic::{Status, Streaming};
 
 use super::convert::{self, angles, versions};
 use super::pb;
-use super::status::{invalid, motion, proto_field};
+use super::status::{invalid, motion};
 use crate::engine::{Guard, Versions};
-use crate::model::{Axis, Instrument, PartialPose};
-use crate::monitor::{Advice, Answer, Monitor, Sample, SampleError, StopCause};
+use crate::model::{Axis, FieldPath, Instrument, PartialPose};
+use crate::monitor::{Advice, Answer, Monitor, Sample, StopCause};
 
 pub type MonitorStream =
     Pin<Box<dyn Stream<Item = Result<pb::MonitorMotionResponse, Status>> + Send>>;
@@ -136,7 +136,7 @@ impl Session {
                     ));
                 }
                 let m = Monitor::new(&snap.checker, cmd, st.start_t_s)
-                    .map_err(|e| motion("start.command.", &e))?;
+                    .map_err(|e| motion(&FieldPath::of("start").key("command"), &e))?;
                 if let Some(v) = st.versions.filter(|v| !v.obstacles_etag.is_empty()) {
                     if v.obstacles_etag != snap.etag {
                         self.pending.push(format!(
@@ -155,10 +155,10 @@ impl Session {
                     Some(m) => m,
                     None => self.monitor.insert(
                         Monitor::new(&snap.checker, None, None)
-                            .map_err(|e| motion("start.command.", &e))?,
+                            .map_err(|e| motion(&FieldPath::of("start").key("command"), &e))?,
                     ),
                 };
-                let a = m.observe(&snap.checker, &sample).map_err(sample_status)?;
+                let a = m.observe(&snap.checker, &sample)?;
                 if a.advice == Advice::Stop && a.cause != Some(StopCause::CommandUnsafe) {
                     tracing::info!(t_s = a.t_s, reason = %a.reason, "monitor: STOP");
                 }
@@ -196,17 +196,6 @@ fn sample(inst: &Instrument, x: &pb::MotionSample) -> Result<Sample, Status> {
         velocity_deg_per_s: raw(x.velocities_deg_per_s.as_ref()),
         moving,
     })
-}
-
-/// `t_s` → `sample.t_s`, `a4` → `sample.angles.a4_deg`, `velocity.a4` →
-/// `sample.velocities_deg_per_s.a4_deg`.
-fn sample_status(e: SampleError) -> Status {
-    let field = match e.field.strip_prefix("velocity.") {
-        Some(a) => format!("sample.velocities_deg_per_s.{a}_deg"),
-        None if e.field == "t_s" => "sample.t_s".to_string(),
-        None => format!("sample.angles.{}", proto_field(&e.field)),
-    };
-    invalid(&field, e.message)
 }
 
 fn axis_names(axes: impl IntoIterator<Item = Axis>) -> Vec<String> {

@@ -11,11 +11,11 @@ use super::admission::{deadline_of, Gates};
 use super::auth::Auth;
 use super::convert::{self, angles, partial, versions};
 use super::pb::{self, guard_service_server::GuardService};
-use super::status::{engine, invalid, motion};
+use super::status::{invalid, motion};
 use crate::collision::{Budget, CancelOnDrop, DriveCommand, Outcome};
 use crate::engine::{Event, Guard, ObstacleOp, RebuildState, UpdateRequest, Versions, WorkPool};
 use crate::export::ExportFormat;
-use crate::model::Instrument;
+use crate::model::{FieldPath, Instrument};
 use crate::planner::{PlanOutcome, PlanRequest, Strategy};
 
 /// Longest a planning request waits for a road map that matches the obstacles.
@@ -217,14 +217,16 @@ impl GuardService for Service {
         let (mut v, mut ver) = self
             .guard
             .validate(&cmd, &inline)
-            .map_err(|e| motion("command.", &e))?;
+            .map_err(|e| motion(&FieldPath::of("command"), &e))?;
         if v.outcome == Outcome::Undecided {
             let deadline = deadline_of(req.metadata().as_ref());
             let _slot = self.gates.heavy(deadline).await?;
             let guard = self.guard.clone();
             (v, ver) = self
                 .work(deadline, move |b| {
-                    guard.validate(&cmd, b).map_err(|e| motion("command.", &e))
+                    guard
+                        .validate(&cmd, b)
+                        .map_err(|e| motion(&FieldPath::of("command"), &e))
                 })
                 .await?;
         }
@@ -269,7 +271,8 @@ impl GuardService for Service {
                     let (results, v) = guard.validate_batch(&cmds, budget);
                     ver.get_or_insert(v);
                     for (i, v) in results.into_iter().enumerate() {
-                        let v = v.map_err(|e| motion(&format!("commands[{}].", at + i), &e))?;
+                        let v =
+                            v.map_err(|e| motion(&FieldPath::of("commands").index(at + i), &e))?;
                         metrics.verdict(convert::pb_outcome(v.outcome));
                         out.push(convert::verdict(&v));
                     }
@@ -293,7 +296,7 @@ impl GuardService for Service {
         let (preq, fmt) = plan_request(&inst, req.get_ref())?;
         let answer = |out: PlanOutcome, ver: Versions| {
             if let PlanOutcome::Invalid(e) = &out {
-                return Err(motion("", e));
+                return Err(motion(&FieldPath::root(), e));
             }
             self.metrics.plan(convert::pb_plan_outcome(&out));
             Ok(Response::new(plan_response(&inst, &out, fmt, &ver)))
@@ -310,7 +313,7 @@ impl GuardService for Service {
         let guard = self.guard.clone();
         let (out, ver) = self
             .work(deadline, move |budget| {
-                guard.plan(&preq, MAP_WAIT, budget).map_err(engine)
+                guard.plan(&preq, MAP_WAIT, budget).map_err(Status::from)
             })
             .await?;
         answer(out, ver)
@@ -356,7 +359,7 @@ impl GuardService for Service {
                     .collect();
                 let (judged, ver) = guard
                     .evaluate(current, &poses, &mode, r.plan_paths, MAP_WAIT, budget)
-                    .map_err(engine)?;
+                    .map_err(Status::from)?;
                 let mut judged = judged.into_iter();
                 let evaluations = decoded
                     .iter()
@@ -478,7 +481,7 @@ impl GuardService for Service {
         let guard = self.guard.clone();
         let out = self
             .work(None, move |_| {
-                guard.update_obstacles(update).map_err(engine)
+                guard.update_obstacles(update).map_err(Status::from)
             })
             .await?;
         Ok(Response::new(pb::UpdateObstaclesResponse {
@@ -602,7 +605,7 @@ impl GuardService for Service {
                 }
                 let (png, ver) = guard
                     .render_cspace(path, (w, h), MAP_WAIT, budget)
-                    .map_err(engine)?;
+                    .map_err(Status::from)?;
                 Ok(pb::RenderConfigSpaceResponse {
                     png,
                     versions: Some(versions(&ver)),
@@ -630,7 +633,7 @@ impl GuardService for Service {
         _req: Request<pb::GetMapRequest>,
     ) -> Result<Response<pb::GetMapResponse>, Status> {
         let guard = self.guard.clone();
-        let (p, v) = blocking(move || guard.map_picture(MAP_WAIT).map_err(engine)).await?;
+        let (p, v) = blocking(move || guard.map_picture(MAP_WAIT).map_err(Status::from)).await?;
         Ok(Response::new(super::scene::map(&p, &v)))
     }
 
@@ -649,7 +652,7 @@ impl GuardService for Service {
             }
         };
         let guard = self.guard.clone();
-        let (entries, total) = blocking(move || guard.audit(limit).map_err(engine)).await?;
+        let (entries, total) = blocking(move || guard.audit(limit).map_err(Status::from)).await?;
         Ok(Response::new(pb::GetAuditLogResponse {
             entries: entries.into_iter().map(super::scene::audit).collect(),
             total: total as u32,

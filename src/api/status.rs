@@ -5,6 +5,8 @@ use tonic::{Code, Status};
 
 use crate::collision::MotionError;
 use crate::engine::EngineError;
+use crate::model::{FieldPath, Segment};
+use crate::monitor::SampleError;
 
 /// Metadata key carrying the request field at fault.
 pub const FIELD_KEY: &str = "tasguard-field";
@@ -27,9 +29,11 @@ pub fn out_of_range(field: &str, message: impl std::fmt::Display) -> Status {
 }
 
 /// Drive-command errors: limits and ranges are OUT_OF_RANGE, everything else
-/// INVALID_ARGUMENT. The message is the core's without its field (the status names it once).
-pub fn motion(prefix: &str, e: &MotionError) -> Status {
-    let field = format!("{prefix}{}", proto_field(e.field()));
+/// INVALID_ARGUMENT. `at` is where the command sits in the request (`command`,
+/// `commands[2]`, the root for a plan request). The message is the core's without its field
+/// (the status names it once).
+pub fn motion(at: &FieldPath, e: &MotionError) -> Status {
+    let field = grpc_field(&at.clone().join(e.field()));
     match e {
         MotionError::OutOfLimits { .. } | MotionError::OutOfRange { .. } => {
             out_of_range(&field, e.message())
@@ -40,19 +44,40 @@ pub fn motion(prefix: &str, e: &MotionError) -> Status {
     }
 }
 
-/// `start.a2` → `start.a2_deg` (the proto's field names).
-pub fn proto_field(core: &str) -> String {
-    let mut out = String::new();
-    for (i, part) in core.split('.').enumerate() {
-        if i > 0 {
-            out.push('.');
-        }
-        out.push_str(part);
-        if part.len() == 2 && part.starts_with('a') && part.as_bytes()[1].is_ascii_digit() {
-            out.push_str("_deg");
-        }
+/// A drive command that is the whole request.
+impl From<MotionError> for Status {
+    fn from(e: MotionError) -> Status {
+        motion(&FieldPath::root(), &e)
     }
-    out.replace("speeds.", "speeds_deg_per_s.")
+}
+
+/// The gRPC spelling of a core field path: axes as `aN_deg`, and the proto's names where the
+/// core's differ (`speeds` → `speeds_deg_per_s`, an op's `replace.body` → `replace.obstacle`).
+pub fn grpc_field(path: &FieldPath) -> String {
+    path.render(|before, seg| match seg {
+        Segment::Axis(a) => format!("{a}_deg").into(),
+        Segment::Key(k) => match (before, k.as_ref()) {
+            (_, "speeds") => "speeds_deg_per_s".into(),
+            (Some(Segment::Key(op)), "body") if op == "replace" => "obstacle".into(),
+            _ => k.clone(),
+        },
+        Segment::Index(i) => i.to_string().into(),
+    })
+}
+
+/// A bad live-motion sample, named inside the request's `sample`: `t_s` → `sample.t_s`,
+/// `a4` → `sample.angles.a4_deg`, `velocity.a4` → `sample.velocities_deg_per_s.a4_deg`.
+impl From<SampleError> for Status {
+    fn from(e: SampleError) -> Status {
+        let field = match e.field.segments() {
+            [Segment::Axis(a)] => format!("sample.angles.{a}_deg"),
+            [Segment::Key(k), Segment::Axis(a)] if k == "velocity" => {
+                format!("sample.velocities_deg_per_s.{a}_deg")
+            }
+            _ => format!("sample.{}", grpc_field(&e.field)),
+        };
+        invalid(&field, e.message)
+    }
 }
 
 /// Load shed: RESOURCE_EXHAUSTED (the client should back off and retry).
@@ -79,22 +104,23 @@ pub fn internal(e: &dyn std::fmt::Display) -> Status {
 }
 
 /// Engine errors; internal ones are logged once here.
-pub fn engine(e: EngineError) -> Status {
-    match &e {
-        EngineError::InvalidObstacle { field, message }
-        | EngineError::InvalidRequest { field, message } => invalid(
-            &proto_field(field).replace(".replace.body", ".replace.obstacle"),
-            message,
-        ),
-        EngineError::EtagMismatch { .. } => Status::failed_precondition(e.to_string()),
-        EngineError::Unavailable(_) => Status::unavailable(e.to_string()),
-        EngineError::NotReady(m) => Status::unavailable(m.clone()),
-        EngineError::LimitReached { field, message } => {
-            field_status(Code::ResourceExhausted, field, message)
-        }
-        EngineError::Corrupt { .. } | EngineError::Io(_) | EngineError::Internal(_) => {
-            tracing::error!(error = %e, "engine failure");
-            Status::internal(e.to_string())
+impl From<EngineError> for Status {
+    fn from(e: EngineError) -> Status {
+        match &e {
+            EngineError::InvalidObstacle { field, message }
+            | EngineError::InvalidRequest { field, message } => {
+                invalid(&grpc_field(field), message)
+            }
+            EngineError::EtagMismatch { .. } => Status::failed_precondition(e.to_string()),
+            EngineError::Unavailable(_) => Status::unavailable(e.to_string()),
+            EngineError::NotReady(m) => Status::unavailable(m.clone()),
+            EngineError::LimitReached { field, message } => {
+                field_status(Code::ResourceExhausted, &grpc_field(field), message)
+            }
+            EngineError::Corrupt { .. } | EngineError::Io(_) | EngineError::Internal(_) => {
+                tracing::error!(error = %e, "engine failure");
+                Status::internal(e.to_string())
+            }
         }
     }
 }
@@ -102,12 +128,30 @@ pub fn engine(e: EngineError) -> Status {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::Axis;
 
     #[test]
     fn field_names_follow_the_proto() {
-        assert_eq!(proto_field("target.a4"), "target.a4_deg");
-        assert_eq!(proto_field("speeds.a2"), "speeds_deg_per_s.a2_deg");
-        assert_eq!(proto_field("order[1]"), "order[1]");
+        let target = FieldPath::of("target").axis(Axis::A4);
+        assert_eq!(grpc_field(&target), "target.a4_deg");
+        let speed = FieldPath::of("speeds").axis(Axis::A2);
+        assert_eq!(grpc_field(&speed), "speeds_deg_per_s.a2_deg");
+        assert_eq!(grpc_field(&FieldPath::of("order").index(1)), "order[1]");
+        let op = FieldPath::of("ops").index(0).key("replace").key("body");
+        assert_eq!(
+            grpc_field(&op.key("frame")),
+            "ops[0].replace.obstacle.frame"
+        );
+        let cmd = FieldPath::of("commands").index(2);
+        let e = MotionError::NotFinite {
+            field: FieldPath::of("start").axis(Axis::A6),
+            value: f64::NAN,
+        };
+        let s = motion(&cmd, &e);
+        assert_eq!(
+            s.metadata().get(FIELD_KEY).unwrap(),
+            "commands[2].start.a6_deg"
+        );
         let s = invalid("command.target.a4_deg", "NaN");
         assert_eq!(s.code(), Code::InvalidArgument);
         assert_eq!(

@@ -46,7 +46,8 @@ pub fn run_check(a: CheckArgs) -> Result<i32, Failure> {
     cmd.use_acceleration = !a.no_accel;
     cmd.mode = a.mode.motion_mode(&inst, a.order.as_deref())?;
     let checker = StateChecker::new(inst);
-    let v = check_motion(&checker, &cmd).map_err(|e| InputError::new(e.field(), e.to_string()))?;
+    let v = check_motion(&checker, &cmd)
+        .map_err(|e| InputError::new(e.field().to_string(), e.to_string()))?;
     emit(a.json, verdict_json(&v), v.reason.clone());
     Ok(if v.safe() { 0 } else { 1 })
 }

@@ -19,7 +19,7 @@ pub fn run_import(a: ImportArgs) -> Result<i32, Failure> {
     Instrument::from_params(params.clone()).map_err(|e| ConfigError {
         file: file.display().to_string(),
         line: None,
-        key: Some(e.path),
+        key: Some(e.path.to_string()),
         message: e.message,
     })?;
     print!("{}", crate::import::to_toml(&params));

@@ -18,7 +18,7 @@ use super::budget::{Budget, Stop};
 use super::motion::Motion;
 use super::state_check::{Scratch, StateChecker};
 use super::trajectory::{DriveCommand, Trajectory};
-use crate::model::{limits, Axis, Pose};
+use crate::model::{limits, Axis, FieldPath, Pose};
 
 /// What the motion does. Its words at the edges (CLI, metrics) are the proto's, `api::vocab`.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
@@ -79,24 +79,24 @@ impl Verdict {
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum MotionError {
     #[error("{field}: must be a finite angle (deg), got {value}")]
-    NotFinite { field: String, value: f64 },
+    NotFinite { field: FieldPath, value: f64 },
     #[error("{field}: {value} deg is outside the limits [{lower}, {upper}] deg")]
     OutOfLimits {
-        field: String,
+        field: FieldPath,
         value: f64,
         lower: f64,
         upper: f64,
     },
     /// A number outside its documented range ([`crate::model::limits`]).
     #[error("{field}: {message}")]
-    OutOfRange { field: String, message: String },
+    OutOfRange { field: FieldPath, message: String },
     #[error("{field}: {message}")]
-    BadCommand { field: String, message: String },
+    BadCommand { field: FieldPath, message: String },
 }
 
 impl MotionError {
     /// The request field at fault (`start.a2`, `target.a4`, `speeds.a6`, `order[1]`).
-    pub fn field(&self) -> &str {
+    pub fn field(&self) -> &FieldPath {
         match self {
             MotionError::NotFinite { field, .. }
             | MotionError::OutOfLimits { field, .. }
@@ -130,7 +130,7 @@ pub fn check_speeds(speeds: &[Option<f64>; 6]) -> Result<(), MotionError> {
     for a in Axis::ALL {
         if let Some(v) = speeds[a.index()] {
             if let Err(message) = limits::check_speed(v) {
-                let field = format!("speeds.{a}");
+                let field = FieldPath::of("speeds").axis(a);
                 return Err(if v.is_finite() && v > 0.0 {
                     MotionError::OutOfRange { field, message }
                 } else {
@@ -148,14 +148,14 @@ fn validate(checker: &StateChecker, cmd: &DriveCommand) -> Result<(), MotionErro
         let s = cmd.start.get(a);
         if !s.is_finite() {
             return Err(MotionError::NotFinite {
-                field: format!("start.{a}"),
+                field: FieldPath::of("start").axis(a),
                 value: s,
             });
         }
         if let Some(t) = cmd.target.get(a) {
             if !t.is_finite() {
                 return Err(MotionError::NotFinite {
-                    field: format!("target.{a}"),
+                    field: FieldPath::of("target").axis(a),
                     value: t,
                 });
             }
@@ -166,7 +166,7 @@ fn validate(checker: &StateChecker, cmd: &DriveCommand) -> Result<(), MotionErro
         if let Some((a, v)) = inst.limit_violation(q) {
             let (lower, upper) = inst.axis(a).range();
             return Err(MotionError::OutOfLimits {
-                field: format!("{which}.{a}"),
+                field: FieldPath::of(which).axis(a),
                 value: v,
                 lower,
                 upper,
@@ -228,7 +228,7 @@ pub fn check_motion_within(
     let total = traj.duration_s();
     if total.is_nan() || total > limits::MOVE_DURATION_S {
         return Err(MotionError::OutOfRange {
-            field: format!("speeds.{}", slowest_axis(&traj)),
+            field: FieldPath::of("speeds").axis(slowest_axis(&traj)),
             message: format!(
                 "the move would take {total:.3e} s, longer than the {:.0e} s a check covers; raise the speed",
                 limits::MOVE_DURATION_S

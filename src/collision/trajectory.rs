@@ -10,7 +10,7 @@
 //! Wrapping (endless) axes take the shorter way round; exactly half a turn goes positive.
 
 use crate::math::shortest_delta_deg;
-use crate::model::{Axis, Instrument, PartialPose, Pose};
+use crate::model::{Axis, FieldPath, Instrument, PartialPose, Pose};
 
 /// How the axes of one drive command are sequenced.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -179,7 +179,7 @@ pub struct Trajectory {
 /// Why a command could not be turned into a trajectory.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BadCommand {
-    pub field: String,
+    pub field: FieldPath,
     pub message: String,
 }
 
@@ -198,7 +198,7 @@ impl Trajectory {
             };
             let v = match cmd.speeds[a.index()] {
                 Some(v) => crate::model::limits::check_speed(v).map_err(|message| BadCommand {
-                    field: format!("speeds.{a}"),
+                    field: FieldPath::of("speeds").axis(a),
                     message,
                 })?,
                 None => spec.speed_deg_per_s,
@@ -241,7 +241,7 @@ impl Trajectory {
                 for (n, a) in order.iter().enumerate() {
                     if std::mem::replace(&mut seen[a.index()], true) {
                         return Err(BadCommand {
-                            field: format!("order[{n}]"),
+                            field: FieldPath::of("order").index(n),
                             message: format!("axis {a} is listed twice"),
                         });
                     }

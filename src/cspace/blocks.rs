@@ -177,7 +177,7 @@ mod tests {
     use crate::model::params::{BodyParams, BoxParams, CylinderParams};
 
     fn body(p: BodyParams) -> Body {
-        Body::from_params(&p, true, "t").unwrap()
+        Body::from_params(&p, true, &"t".into()).unwrap()
     }
 
     fn boxed(c: [f64; 3], s: [f64; 3], yaw: f64) -> Body {

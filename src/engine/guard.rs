@@ -12,7 +12,7 @@ use super::rebuild::{self, lock, InjectedFailure, Shared};
 use super::snapshot::{build_instrument, Snapshot};
 use super::store::{rfc3339, unix_s, AuditEntry, RequestRecord, Store, Stored};
 use super::{EngineError, Event, GuardSettings, GuardStatus, RebuildState};
-use crate::model::InstrumentParams;
+use crate::model::{FieldPath, InstrumentParams};
 
 /// The collision guard's state: see the [module](super) documentation.
 pub struct Guard {
@@ -30,7 +30,7 @@ pub struct Guard {
 /// Refuses a request id or actor that is empty, too long or does not print.
 fn check_ids(req: &UpdateRequest) -> Result<(), EngineError> {
     use crate::model::limits::{check_text, ID_CHARS, OPS_PER_UPDATE, PROBE_POSES};
-    let bad = |field: &str, message: String| EngineError::InvalidRequest {
+    let bad = |field: &'static str, message: String| EngineError::InvalidRequest {
         field: field.into(),
         message,
     };
@@ -62,7 +62,7 @@ fn check_settings(s: &GuardSettings) -> Result<(), EngineError> {
     let (dx, dy) = s.resolution_deg;
     if !(dx.is_finite() && dx > 0.0 && dy.is_finite() && dy > 0.0) {
         return Err(EngineError::InvalidRequest {
-            field: "settings.resolution_deg".into(),
+            field: FieldPath::of("settings").key("resolution_deg"),
             message: format!("must be two finite numbers > 0 (deg), got ({dx}, {dy})"),
         });
     }
@@ -81,7 +81,7 @@ impl Guard {
                 let inst = build_instrument(&base, st.obstacles).map_err(|e| {
                     // The store is at fault when the instrument builds without its obstacles
                     // (e.g. a stored obstacle overlaps a fixed body): name the file.
-                    if e.path.starts_with("obstacles")
+                    if e.path.under_list("obstacles").is_some()
                         || build_instrument(&base, Vec::new()).is_ok()
                     {
                         EngineError::Corrupt {

@@ -23,6 +23,8 @@ pub mod store;
 pub mod work;
 
 use std::path::PathBuf;
+
+use crate::model::FieldPath;
 use std::time::Duration;
 
 /// Limits the edges use ([`crate::model::limits`]).
@@ -95,11 +97,11 @@ pub enum EngineError {
     /// `ops[0].remove.name` (unknown name), `ops[1].replace.body.frame`,
     /// `ops[3].set_all[4].name`, `ops[0].move.delta_m`.
     #[error("{field}: {message}")]
-    InvalidObstacle { field: String, message: String },
+    InvalidObstacle { field: FieldPath, message: String },
     /// Some other part of a request or of the settings is invalid (`probe_poses[1].a4`,
     /// `request_id`, `ops`, `settings.resolution_deg`, or a key of the instrument file).
     #[error("{field}: {message}")]
-    InvalidRequest { field: String, message: String },
+    InvalidRequest { field: FieldPath, message: String },
     /// `expected_etag` is not the current obstacle-set etag.
     #[error("obstacle set changed: expected etag {expected}, current etag {actual}")]
     EtagMismatch { expected: String, actual: String },
@@ -122,7 +124,7 @@ pub enum EngineError {
     /// A limit of the store is reached: the obstacle count (`field` = `ops`) or the version
     /// counter (`obstacles_version`). Nothing changed.
     #[error("{field}: {message}")]
-    LimitReached { field: String, message: String },
+    LimitReached { field: FieldPath, message: String },
 }
 
 /// What the rebuild worker is doing.

@@ -6,7 +6,7 @@ use sha2::{Digest, Sha256};
 
 use super::EngineError;
 use crate::model::params::BodyParams;
-use crate::model::{Instrument, InstrumentParams, ModelError, Pose};
+use crate::model::{FieldPath, Instrument, InstrumentParams, ModelError, Pose};
 
 /// One change to the obstacle list. Names are unique among all bodies and obstacles.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -80,9 +80,9 @@ pub(crate) fn fingerprint(ops: &[ObstacleOp]) -> String {
     digest[..16].iter().map(|b| format!("{b:02x}")).collect()
 }
 
-fn invalid(field: impl Into<String>, message: impl Into<String>) -> EngineError {
+fn invalid(field: FieldPath, message: impl Into<String>) -> EngineError {
     EngineError::InvalidObstacle {
-        field: field.into(),
+        field,
         message: message.into(),
     }
 }
@@ -90,7 +90,7 @@ fn invalid(field: impl Into<String>, message: impl Into<String>) -> EngineError 
 /// The list after the ops, and per entry the key path of the op that produced it.
 struct Applied {
     list: Vec<BodyParams>,
-    origin: Vec<Option<String>>,
+    origin: Vec<Option<FieldPath>>,
 }
 
 impl Applied {
@@ -98,7 +98,7 @@ impl Applied {
         self.list.iter().position(|b| b.name == name)
     }
 
-    fn unknown(&self, name: &str, field: String, base: &InstrumentParams) -> EngineError {
+    fn unknown(&self, name: &str, field: FieldPath, base: &InstrumentParams) -> EngineError {
         if base.bodies.iter().any(|b| b.name == name) {
             invalid(
                 field,
@@ -114,7 +114,7 @@ impl Applied {
         &self,
         name: &str,
         except: Option<usize>,
-        field: String,
+        field: FieldPath,
     ) -> Result<(), EngineError> {
         match self.position(name) {
             Some(j) if Some(j) != except => Err(invalid(
@@ -159,13 +159,13 @@ fn apply(
     for (i, op) in ops.iter().enumerate() {
         match op {
             ObstacleOp::Add(body) => {
-                let at = format!("ops[{i}].add");
-                a.check_free_name(&body.name, None, format!("{at}.name"))?;
+                let at = op_path(i).key("add");
+                a.check_free_name(&body.name, None, at.clone().key("name"))?;
                 a.list.push(body.clone());
                 a.origin.push(Some(at));
             }
             ObstacleOp::Remove { name } => {
-                let field = format!("ops[{i}].remove.name");
+                let field = op_path(i).key("remove").key("name");
                 let j = a
                     .position(name)
                     .ok_or_else(|| a.unknown(name, field, base))?;
@@ -173,35 +173,35 @@ fn apply(
                 a.origin.remove(j);
             }
             ObstacleOp::Replace { name, body } => {
-                let field = format!("ops[{i}].replace.name");
+                let field = op_path(i).key("replace").key("name");
                 let j = a
                     .position(name)
                     .ok_or_else(|| a.unknown(name, field, base))?;
-                let at = format!("ops[{i}].replace.body");
-                a.check_free_name(&body.name, Some(j), format!("{at}.name"))?;
+                let at = op_path(i).key("replace").key("body");
+                a.check_free_name(&body.name, Some(j), at.clone().key("name"))?;
                 a.list[j] = body.clone();
                 a.origin[j] = Some(at);
             }
             ObstacleOp::Move { name, delta_m } => {
-                let field = format!("ops[{i}].move.name");
+                let field = op_path(i).key("move").key("name");
                 let j = a
                     .position(name)
                     .ok_or_else(|| a.unknown(name, field, base))?;
                 if !delta_m.iter().all(|x| x.is_finite()) {
                     return Err(invalid(
-                        format!("ops[{i}].move.delta_m"),
+                        op_path(i).key("move").key("delta_m"),
                         format!("must be three finite numbers (m), got {delta_m:?}"),
                     ));
                 }
                 translate(&mut a.list[j], *delta_m);
-                a.origin[j] = Some(format!("ops[{i}].move"));
+                a.origin[j] = Some(op_path(i).key("move"));
             }
             ObstacleOp::SetAll(list) => {
                 a.list.clear();
                 a.origin.clear();
                 for (k, body) in list.iter().enumerate() {
-                    let at = format!("ops[{i}].set_all[{k}]");
-                    a.check_free_name(&body.name, None, format!("{at}.name"))?;
+                    let at = op_path(i).key("set_all").index(k);
+                    a.check_free_name(&body.name, None, at.clone().key("name"))?;
                     a.list.push(body.clone());
                     a.origin.push(Some(at));
                 }
@@ -211,27 +211,31 @@ fn apply(
     Ok(a)
 }
 
-/// Maps a model error on the candidate instrument back to the op that produced the entry.
+/// The path of operation `i` of a request.
+fn op_path(i: usize) -> FieldPath {
+    FieldPath::of("ops").index(i)
+}
+
+/// Maps a model error on the candidate instrument back to the op that produced the entry:
+/// an error inside `obstacles[j]` is named under that op's path; an error elsewhere that is
+/// about obstacles (a fixed body overlapping a new obstacle) names the first op whose
+/// obstacle it is about.
 fn map_model_error(e: ModelError, a: &Applied) -> EngineError {
-    if let Some(rest) = e.path.strip_prefix("obstacles[") {
-        if let Some((idx, tail)) = rest.split_once(']') {
-            if let Ok(j) = idx.parse::<usize>() {
-                let prefix = a.origin.get(j).cloned().flatten();
-                let prefix = prefix.unwrap_or_else(|| format!("obstacles[{j}]"));
-                return invalid(format!("{prefix}{tail}"), e.message);
-            }
-        }
+    let origin = |j: usize| a.origin.get(j).cloned().flatten();
+    if let Some((j, tail)) = e.path.under_list("obstacles") {
+        let prefix = origin(j).unwrap_or_else(|| FieldPath::of("obstacles").index(j));
+        return invalid(prefix.join(&tail), e.message);
     }
-    // An error elsewhere (a fixed body overlapping a new obstacle): name the op whose
-    // obstacle the message quotes.
-    for (j, body) in a.list.iter().enumerate() {
-        if let Some(prefix) = &a.origin[j] {
-            if e.message.contains(&format!("'{}'", body.name)) {
-                return invalid(prefix.clone(), e.message);
-            }
-        }
+    let mut about: Vec<usize> = e
+        .entries
+        .iter()
+        .filter_map(|p| p.under_list("obstacles").map(|(j, _)| j))
+        .collect();
+    about.sort_unstable();
+    if let Some(prefix) = about.into_iter().find_map(origin) {
+        return invalid(prefix, e.message);
     }
-    invalid("ops", format!("key '{}': {}", e.path, e.message))
+    invalid("ops".into(), format!("key '{}': {}", e.path, e.message))
 }
 
 /// Validates `ops` against the current list: the candidate instrument.
@@ -255,7 +259,7 @@ pub(crate) fn check_probes(poses: &[Pose]) -> Result<(), EngineError> {
     for (k, q) in poses.iter().enumerate() {
         if let Some(axis) = q.first_non_finite() {
             return Err(EngineError::InvalidRequest {
-                field: format!("probe_poses[{k}].{axis}"),
+                field: FieldPath::of("probe_poses").index(k).axis(axis),
                 message: format!("must be a finite angle (deg), got {}", q.get(axis)),
             });
         }

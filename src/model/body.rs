@@ -8,7 +8,7 @@ use parry3d::shape::{Ball, Capsule, Cuboid, Cylinder, Shape, SupportMap};
 
 use super::axis::{Axis, Table};
 use super::params::BodyParams;
-use super::ModelError;
+use super::{FieldPath, ModelError};
 
 /// The three frames of a table (TAS-Paths convention): `In` is the table's incoming frame,
 /// `Internal` turns with the crystal angle (a1/a3/a5), `Out` with the scattering angle
@@ -184,7 +184,7 @@ pub struct Body {
     pub upright: Option<super::upright::Upright>,
 }
 
-fn finite3(v: [f64; 3], path: &str) -> Result<Vector, ModelError> {
+fn finite3(v: [f64; 3], path: FieldPath) -> Result<Vector, ModelError> {
     if v.iter().all(|x| x.is_finite()) {
         Ok(Vector::new(v[0], v[1], v[2]))
     } else {
@@ -195,7 +195,7 @@ fn finite3(v: [f64; 3], path: &str) -> Result<Vector, ModelError> {
     }
 }
 
-fn positive(x: f64, path: &str, what: &str) -> Result<f64, ModelError> {
+fn positive(x: f64, path: FieldPath, what: &str) -> Result<f64, ModelError> {
     if x.is_finite() && x > 0.0 {
         Ok(x)
     } else {
@@ -208,12 +208,16 @@ fn positive(x: f64, path: &str, what: &str) -> Result<f64, ModelError> {
 
 impl Body {
     /// Validates one body. `path` is the key path of the entry (e.g. `bodies[3]`).
-    pub fn from_params(p: &BodyParams, is_obstacle: bool, path: &str) -> Result<Body, ModelError> {
+    pub fn from_params(
+        p: &BodyParams,
+        is_obstacle: bool,
+        path: &FieldPath,
+    ) -> Result<Body, ModelError> {
         super::limits::check_name(&p.name)
-            .map_err(|m| ModelError::new(format!("{path}.name"), m))?;
+            .map_err(|m| ModelError::new(path.clone().key("name"), m))?;
         if p.name.starts_with('@') {
             return Err(ModelError::new(
-                format!("{path}.name"),
+                path.clone().key("name"),
                 "must not start with '@' (reserved for selectors)",
             ));
         }
@@ -221,17 +225,17 @@ impl Body {
             (None, true) => Frame::Floor,
             (None, false) => {
                 return Err(ModelError::new(
-                    format!("{path}.frame"),
+                    path.clone().key("frame"),
                     "missing: floor or <table>.<part>",
                 ))
             }
             (Some(f), _) => {
                 let frame: Frame = f
                     .parse()
-                    .map_err(|e: String| ModelError::new(format!("{path}.frame"), e))?;
+                    .map_err(|e: String| ModelError::new(path.clone().key("frame"), e))?;
                 if is_obstacle && frame != Frame::Floor {
                     return Err(ModelError::new(
-                        format!("{path}.frame"),
+                        path.clone().key("frame"),
                         "obstacles stand on the floor: use frame = \"floor\" or omit it",
                     ));
                 }
@@ -240,7 +244,7 @@ impl Body {
         };
         if !(p.padding_m.is_finite() && p.padding_m >= 0.0) {
             return Err(ModelError::new(
-                format!("{path}.padding_m"),
+                path.clone().key("padding_m"),
                 format!("must be a finite number >= 0 (m), got {}", p.padding_m),
             ));
         }
@@ -252,22 +256,22 @@ impl Body {
         ];
         if given.iter().filter(|g| **g).count() != 1 {
             return Err(ModelError::new(
-                path,
+                path.clone(),
                 "needs exactly one shape: box, cylinder, sphere or capsule",
             ));
         }
         let (shape, local) = if let Some(b) = &p.cuboid {
-            let c = finite3(b.center_m, &format!("{path}.box.center_m"))?;
-            let s = finite3(b.size_m, &format!("{path}.box.size_m"))?;
+            let c = finite3(b.center_m, path.clone().key("box").key("center_m"))?;
+            let s = finite3(b.size_m, path.clone().key("box").key("size_m"))?;
             if s.min_element() <= 0.0 {
                 return Err(ModelError::new(
-                    format!("{path}.box.size_m"),
+                    path.clone().key("box").key("size_m"),
                     format!("edges must be > 0 (m), got {:?}", b.size_m),
                 ));
             }
             if !b.yaw_deg.is_finite() {
                 return Err(ModelError::new(
-                    format!("{path}.box.yaw_deg"),
+                    path.clone().key("box").key("yaw_deg"),
                     "must be finite",
                 ));
             }
@@ -277,15 +281,15 @@ impl Body {
                 Iso::from_parts(c, rot),
             )
         } else if let Some(c) = &p.cylinder {
-            let base = finite3(c.base_m, &format!("{path}.cylinder.base_m"))?;
+            let base = finite3(c.base_m, path.clone().key("cylinder").key("base_m"))?;
             let r = positive(
                 c.radius_m,
-                &format!("{path}.cylinder.radius_m"),
+                path.clone().key("cylinder").key("radius_m"),
                 "radius (m)",
             )?;
             let h = positive(
                 c.height_m,
-                &format!("{path}.cylinder.height_m"),
+                path.clone().key("cylinder").key("height_m"),
                 "height (m)",
             )?;
             // parry's cylinder axis is +y; stand it up along +z.
@@ -296,16 +300,20 @@ impl Body {
                 Iso::from_parts(centre, rot),
             )
         } else if let Some(s) = &p.sphere {
-            let c = finite3(s.center_m, &format!("{path}.sphere.center_m"))?;
-            let r = positive(s.radius_m, &format!("{path}.sphere.radius_m"), "radius (m)")?;
+            let c = finite3(s.center_m, path.clone().key("sphere").key("center_m"))?;
+            let r = positive(
+                s.radius_m,
+                path.clone().key("sphere").key("radius_m"),
+                "radius (m)",
+            )?;
             (BodyShape::Ball(Ball::new(r)), Iso::from_translation(c))
         } else {
             let c = p.capsule.as_ref().expect("one shape is given");
-            let a = finite3(c.a_m, &format!("{path}.capsule.a_m"))?;
-            let b = finite3(c.b_m, &format!("{path}.capsule.b_m"))?;
+            let a = finite3(c.a_m, path.clone().key("capsule").key("a_m"))?;
+            let b = finite3(c.b_m, path.clone().key("capsule").key("b_m"))?;
             let r = positive(
                 c.radius_m,
-                &format!("{path}.capsule.radius_m"),
+                path.clone().key("capsule").key("radius_m"),
                 "radius (m)",
             )?;
             (BodyShape::Capsule(Capsule::new(a, b, r)), Iso::IDENTITY)

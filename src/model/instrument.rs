@@ -7,7 +7,7 @@ use parry3d::math::Pose as Iso;
 use super::axis::{Axis, Pose, Table};
 use super::body::{Body, Frame, Part};
 use super::params::{AxisParams, BodyParams, InstrumentParams};
-use super::ModelError;
+use super::{FieldPath, ModelError};
 use crate::kinematics::{Kinematics, KinematicsError, Senses};
 use crate::math::Planar;
 
@@ -80,7 +80,7 @@ pub struct Instrument {
 }
 
 fn check_axis(a: Axis, p: &AxisParams) -> Result<AxisSpec, ModelError> {
-    let key = |k: &str| format!("axes.{a}.{k}");
+    let key = |k: &'static str| FieldPath::of("axes").axis(a).key(k);
     if p.motor.trim().is_empty() {
         return Err(ModelError::new(key("motor"), "must not be empty"));
     }
@@ -183,7 +183,10 @@ impl Instrument {
     /// Validates parameters into an instrument. Errors name the key path at fault.
     pub fn from_params(params: InstrumentParams) -> Result<Instrument, ModelError> {
         if params.instrument.name.trim().is_empty() {
-            return Err(ModelError::new("instrument.name", "must not be empty"));
+            return Err(ModelError::new(
+                FieldPath::of("instrument").key("name"),
+                "must not be empty",
+            ));
         }
         if let Some((key, why)) = params.monitor.problem() {
             return Err(ModelError::new(key, why));
@@ -207,13 +210,13 @@ impl Instrument {
             let name = ["monochromator", "sample", "analyser"][t.index()];
             if !tp.pos_m.iter().all(|x| x.is_finite()) {
                 return Err(ModelError::new(
-                    format!("tables.{name}.pos_m"),
+                    FieldPath::of("tables").key(name).key("pos_m"),
                     "must be finite (m)",
                 ));
             }
             if !tp.angle_in_deg.is_finite() {
                 return Err(ModelError::new(
-                    format!("tables.{name}.angle_in_deg"),
+                    FieldPath::of("tables").key(name).key("angle_in_deg"),
                     "must be finite (deg)",
                 ));
             }
@@ -239,7 +242,10 @@ impl Instrument {
             current.set(c, given[c.index()].unwrap_or(0.5 * current.get(arm)));
         }
         if let Some(a) = current.first_non_finite() {
-            return Err(ModelError::new(format!("pose.{a}"), "must be finite (deg)"));
+            return Err(ModelError::new(
+                FieldPath::of("pose").axis(a),
+                "must be finite (deg)",
+            ));
         }
 
         let mut bodies = Vec::new();
@@ -249,11 +255,11 @@ impl Instrument {
             (&params.obstacles, true, "obstacles"),
         ] {
             for (i, bp) in list.iter().enumerate() {
-                let path = format!("{key}[{i}]");
+                let path = FieldPath::of(key).index(i);
                 let body = Body::from_params(bp, is_obstacle, &path)?;
                 if let Some(prev) = seen.insert(body.name.clone(), path.clone()) {
                     return Err(ModelError::new(
-                        format!("{path}.name"),
+                        path.key("name"),
                         format!("'{}' is already the name of {prev}", body.name),
                     ));
                 }
@@ -267,7 +273,7 @@ impl Instrument {
             for (j, sel) in pair.iter().enumerate() {
                 let set = select(sel, &bodies).ok_or_else(|| {
                     ModelError::new(
-                        format!("allowed_contacts[{i}][{j}]"),
+                        FieldPath::of("allowed_contacts").index(i).index(j),
                         format!("'{sel}' names no body and is not a selector (@floor, @mono, @sample.out, ...)"),
                     )
                 })?;
@@ -330,13 +336,15 @@ impl Instrument {
                     // Never moves: check once, here.
                     let d = inst.pair_distance(&pair, &frames);
                     if d <= 0.0 {
-                        return Err(ModelError::new(
-                            "allowed_contacts",
+                        let mut e = ModelError::new(
+                            FieldPath::of("allowed_contacts"),
                             format!(
                                 "bodies '{}' ({}) and '{}' ({}) never move relative to each other and overlap: list them in allowed_contacts",
                                 ba.name, ba.frame, bb.name, bb.frame
                             ),
-                        ));
+                        );
+                        e.entries = vec![inst.entry_path(a), inst.entry_path(b)];
+                        return Err(e);
                     }
                 } else {
                     pairs.push(pair);
@@ -345,6 +353,17 @@ impl Instrument {
         }
         inst.pairs = pairs;
         Ok(inst)
+    }
+
+    /// The key path of body `i` of [`Self::bodies`] in the parameters (`bodies[i]`, or
+    /// `obstacles[j]` for the obstacles that follow the bodies).
+    fn entry_path(&self, i: usize) -> FieldPath {
+        let nb = self.params.bodies.len();
+        if i < nb {
+            FieldPath::of("bodies").index(i)
+        } else {
+            FieldPath::of("obstacles").index(i - nb)
+        }
     }
 
     /// The same instrument with a new obstacle list.

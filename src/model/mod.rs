@@ -3,6 +3,7 @@
 
 mod axis;
 mod body;
+pub mod field;
 mod instrument;
 pub mod limits;
 pub mod params;
@@ -10,6 +11,7 @@ pub mod upright;
 
 pub use axis::{Axis, PartialPose, Pose, Table};
 pub use body::{shape_distance, Body, BodyShape, Frame, Part};
+pub use field::{FieldPath, Segment};
 pub use instrument::{AxisSpec, Instrument, Pair};
 pub use params::InstrumentParams;
 
@@ -19,15 +21,19 @@ use std::fmt;
 /// (e.g. `axes.a2.speed_deg_per_s`, `bodies[3].cylinder.radius_m`).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub struct ModelError {
-    pub path: String,
+    pub path: FieldPath,
     pub message: String,
+    /// The list entries the error is also about (e.g. both bodies of an overlap reported at
+    /// `allowed_contacts`), so a caller can name what produced them without reading the text.
+    pub entries: Vec<FieldPath>,
 }
 
 impl ModelError {
-    pub fn new(path: impl Into<String>, message: impl Into<String>) -> Self {
+    pub fn new(path: FieldPath, message: impl Into<String>) -> Self {
         ModelError {
-            path: path.into(),
+            path,
             message: message.into(),
+            entries: Vec::new(),
         }
     }
 }

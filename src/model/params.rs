@@ -272,8 +272,8 @@ impl Default for MonitorParams {
 
 impl MonitorParams {
     /// The first key (`monitor.<key>`) whose value is out of range, with why.
-    pub fn problem(&self) -> Option<(String, String)> {
-        let checks: [(&str, f64, bool); 7] = [
+    pub fn problem(&self) -> Option<(super::FieldPath, String)> {
+        let checks: [(&'static str, f64, bool); 7] = [
             (
                 "reaction_time_s",
                 self.reaction_time_s,
@@ -320,7 +320,10 @@ impl MonitorParams {
                     "horizon_s" => "must be > 0 and at most 3600",
                     _ => "must be a finite number > 0",
                 };
-                (format!("monitor.{k}"), format!("{why}, got {v}"))
+                (
+                    super::FieldPath::of("monitor").key(k),
+                    format!("{why}, got {v}"),
+                )
             })
     }
 }

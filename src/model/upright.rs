@@ -260,7 +260,7 @@ mod tests {
                 })
             }
         }
-        Body::from_params(&p, false, "b").unwrap()
+        Body::from_params(&p, false, &"b".into()).unwrap()
     }
 
     /// The case where GJK stopped 1.4e-5 m high: a sphere above a cylinder's top rim. The

@@ -1,6 +1,6 @@
 //! One measurement of the moving instrument, and what makes it unusable.
 
-use crate::model::{Axis, PartialPose};
+use crate::model::{Axis, FieldPath, PartialPose};
 
 /// What the client measured at one instant.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -20,14 +20,14 @@ pub struct Sample {
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("{field}: {message}")]
 pub struct SampleError {
-    pub field: String,
+    pub field: FieldPath,
     pub message: String,
 }
 
 impl Sample {
     /// Finite numbers, time not running backwards after `last_t_s`.
     pub fn check(&self, last_t_s: Option<f64>) -> Result<(), SampleError> {
-        let bad = |field: String, message: String| Err(SampleError { field, message });
+        let bad = |field: FieldPath, message: String| Err(SampleError { field, message });
         if !self.t_s.is_finite() {
             return bad(
                 "t_s".into(),
@@ -49,7 +49,7 @@ impl Sample {
             if let Some(v) = self.pose.get(a) {
                 if !v.is_finite() {
                     return bad(
-                        a.to_string(),
+                        FieldPath::root().axis(a),
                         format!("must be a finite angle (deg), got {v}"),
                     );
                 }
@@ -57,7 +57,7 @@ impl Sample {
             if let Some(v) = self.velocity_deg_per_s[a.index()] {
                 if !v.is_finite() {
                     return bad(
-                        format!("velocity.{a}"),
+                        FieldPath::of("velocity").axis(a),
                         format!("must be a finite velocity (deg/s), got {v}"),
                     );
                 }

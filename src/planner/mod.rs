@@ -19,7 +19,7 @@ use crate::collision::{
     StateChecker, Trajectory, Verdict,
 };
 use crate::cspace::{Grid, PlaneSpec};
-use crate::model::{Axis, Pose};
+use crate::model::{Axis, FieldPath, Pose};
 use crate::roadmap::{self, Cost, Roadmap, RoadmapError};
 
 /// Which path to prefer.
@@ -252,11 +252,11 @@ impl Ctx<'_> {
     }
 }
 
-fn limits(checker: &StateChecker, which: &str, q: &Pose) -> Result<(), MotionError> {
+fn limits(checker: &StateChecker, which: &'static str, q: &Pose) -> Result<(), MotionError> {
     let inst = checker.instrument();
     if let Some(a) = q.first_non_finite() {
         return Err(MotionError::NotFinite {
-            field: format!("{which}.{a}"),
+            field: FieldPath::of(which).axis(a),
             value: q.get(a),
         });
     }
@@ -265,7 +265,7 @@ fn limits(checker: &StateChecker, which: &str, q: &Pose) -> Result<(), MotionErr
         Some((a, v)) => {
             let (lower, upper) = inst.axis(a).range();
             Err(MotionError::OutOfLimits {
-                field: format!("{which}.{a}"),
+                field: FieldPath::of(which).axis(a),
                 value: v,
                 lower,
                 upper,

@@ -68,7 +68,7 @@ fn extreme_speed_overrides_are_refused_at_once() {
             check_motion(&checker(), &with_speed(axis, v))
         })
         .expect_err("an extreme speed is refused");
-        assert_eq!(e.field(), format!("speeds.{axis}"), "{e}");
+        assert_eq!(e.field().to_string(), format!("speeds.{axis}"), "{e}");
         assert!(
             matches!(e, MotionError::OutOfRange { .. }),
             "positive speeds out of range are OUT_OF_RANGE: {e:?}"

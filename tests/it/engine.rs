@@ -229,7 +229,7 @@ fn validate_only_reports_newly_blocked_poses_and_changes_nothing() {
 
 fn invalid_field(r: Result<tasguard::engine::UpdateOutcome, EngineError>) -> (String, String) {
     match r {
-        Err(EngineError::InvalidObstacle { field, message }) => (field, message),
+        Err(EngineError::InvalidObstacle { field, message }) => (field.to_string(), message),
         other => panic!("expected InvalidObstacle, got {other:?}"),
     }
 }
@@ -291,6 +291,26 @@ fn bad_obstacles_are_refused_naming_the_op() {
         delta_m: [f64::NAN, 0.0, 0.0],
     }])));
     assert_eq!(f, "ops[0].move.delta_m");
+
+    // A ball inside the monochromator shielding (fixed, at (-5, -8) m) overlaps a body that
+    // never moves: the instrument reports it at `allowed_contacts`, the update names the op
+    // that brought the ball in (from the error's entries, not its text).
+    let buried = BodyParams {
+        sphere: Some(SphereParams {
+            center_m: [-5.0, -8.0, 1.0],
+            radius_m: 0.5,
+        }),
+        ..body("buried")
+    };
+    let (f, m) = invalid_field(g.update_obstacles(req(vec![
+        ObstacleOp::Add(pebble("first")),
+        ObstacleOp::Add(buried),
+    ])));
+    assert_eq!(f, "ops[1].add");
+    assert!(
+        m.contains("'buried'") && m.contains("allowed_contacts"),
+        "{m}"
+    );
 
     // Nothing changed.
     assert_eq!(g.snapshot().obstacles_version(), 0);
