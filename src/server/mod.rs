@@ -3,6 +3,7 @@
 //! [`serve`] / [`serve_with`] serve a guard the caller opened.
 
 pub mod console;
+pub mod incoming;
 pub mod metrics;
 pub mod settings;
 
@@ -87,6 +88,7 @@ pub async fn run(
     let opts = RunOptions {
         tls,
         metrics_listener,
+        max_connections: None,
     };
     let result = serve_with(listener, guard.clone(), auth, opts, shutdown)
         .await
@@ -102,6 +104,8 @@ pub struct RunOptions {
     pub tls: Option<tonic::transport::Identity>,
     /// A bound listener for the Prometheus text endpoint (`GET /metrics`); `None` = off.
     pub metrics_listener: Option<TcpListener>,
+    /// Connections open at once; `None` = [`incoming::MAX_CONNECTIONS`].
+    pub max_connections: Option<usize>,
 }
 
 /// Serves until `shutdown` completes; health is SERVING once the first road map is ready.
@@ -298,8 +302,11 @@ pub async fn serve_with(
         .layer(layers)
         .add_routes(routes)
         .serve_with_incoming_shutdown(
-            // TCP_NODELAY: without it small responses wait for delayed ACKs (~40 ms).
-            tonic::transport::server::TcpIncoming::from(listener).with_nodelay(Some(true)),
+            // At most max_connections open; TCP_NODELAY on each.
+            incoming::Capped::new(
+                listener,
+                opts.max_connections.unwrap_or(incoming::MAX_CONNECTIONS),
+            ),
             shutdown,
         );
     let result = tokio::select! {

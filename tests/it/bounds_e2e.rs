@@ -384,3 +384,61 @@ fn an_empty_token_file_refuses_to_start() {
         Some("s3cret")
     );
 }
+
+/// At most `max_connections` connections are open at once (each idle HTTP/2 connection holds
+/// about 16 KiB): one more is closed at once (end of stream or reset, not a hang), the open
+/// ones keep working, and the slot of a closed connection is reused.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn connections_beyond_the_cap_are_closed_at_once() {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let dir = tempfile::tempdir().unwrap();
+    let guard = crate::common::open_guard(dir.path(), crate::common::coarse_default());
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let url = format!("http://{}", listener.local_addr().unwrap());
+    let addr = listener.local_addr().unwrap();
+    let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+    let opts = tasguard::server::RunOptions {
+        max_connections: Some(2),
+        ..Default::default()
+    };
+    let server = tokio::spawn(tasguard::server::serve_with(
+        listener,
+        guard,
+        Auth::new(None),
+        opts,
+        async {
+            let _ = stopped.await;
+        },
+    ));
+    let status = |mut c: GuardServiceClient<Channel>| async move {
+        c.get_status(pb::GetStatusRequest {}).await.map(|_| c)
+    };
+    let a = GuardServiceClient::connect(url.clone()).await.unwrap();
+    let b = GuardServiceClient::connect(url.clone()).await.unwrap();
+    let a = status(a).await.expect("first connection served");
+    let b = status(b).await.expect("second connection served");
+
+    let mut c = tokio::net::TcpStream::connect(addr).await.unwrap();
+    let _ = c.write_all(b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n").await;
+    let mut buf = [0u8; 64];
+    let read = tokio::time::timeout(Duration::from_secs(10), c.read(&mut buf))
+        .await
+        .expect("the third connection is closed, not left hanging");
+    assert!(matches!(read, Ok(0) | Err(_)), "{read:?}");
+
+    drop(b);
+    let mut again = None;
+    for _ in 0..100 {
+        if let Ok(c) = GuardServiceClient::connect(url.clone()).await {
+            if let Ok(c) = status(c).await {
+                again = Some(c);
+                break;
+            }
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    assert!(again.is_some(), "a freed slot is reused");
+    status(a).await.expect("the first connection still works");
+    let _ = stop.send(());
+    let _ = server.await;
+}
