@@ -260,7 +260,6 @@ pub fn check_path_within(checker: &StateChecker, traj: &impl Motion, budget: &Bu
             .map(|k| lever[k] * omega[k])
             .sum()
     };
-    let rates: Vec<f64> = (0..inst.pairs.len()).map(|p| rate_after(p, 0.0)).collect();
     let frac = |t: f64| {
         if total > 0.0 {
             (t / total).clamp(0.0, 1.0)
@@ -351,7 +350,7 @@ pub fn check_path_within(checker: &StateChecker, traj: &impl Motion, budget: &Bu
         let bound = checker.pair_bound(p, &s);
         // Clear for the whole motion: by the rate bound (cheap), else by the exact travel.
         let room = bound - 0.5 * tol;
-        if room >= rates[p] * total || room >= lever_sum(p, 0.0, total) {
+        if room >= rate_after(p, 0.0) * total || room >= lever_sum(p, 0.0, total) {
             continue;
         }
         queries += 1;

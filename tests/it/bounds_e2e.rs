@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use tasguard::api::auth::Auth;
 use tasguard::api::pb::{self, guard_service_client::GuardServiceClient};
-use tasguard::engine::{Guard, GuardSettings};
+use tasguard::engine::Guard;
 use tonic::transport::Channel;
 use tonic::Code;
 
@@ -30,15 +30,7 @@ impl Drop for Daemon {
 
 async fn start() -> Daemon {
     let dir = tempfile::tempdir().unwrap();
-    let mut params = tasguard::instrument_file::parse_instrument_toml(
-        tasguard::instrument_file::DEFAULT_INSTRUMENT_TOML,
-        "default",
-    )
-    .unwrap();
-    params.cspace.resolution_deg = 4.0;
-    let mut settings = GuardSettings::new(dir.path()).with_resolution_of(&params);
-    settings.rebuild_threads = 1;
-    let guard = Arc::new(Guard::open(params, settings).unwrap());
+    let guard = crate::common::small_default_guard(dir.path());
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();
     let (tx, rx) = tokio::sync::oneshot::channel::<()>();

@@ -102,6 +102,16 @@ pub fn coarse_default() -> InstrumentParams {
     params
 }
 
+/// A guard on the default instrument with a 4° map and one rebuild thread, its data in `dir`
+/// (daemon tests that need a map fast and do not look at it).
+pub fn small_default_guard(dir: &std::path::Path) -> Arc<Guard> {
+    let mut params = parse_instrument_toml(DEFAULT_INSTRUMENT_TOML, "default").unwrap();
+    params.cspace.resolution_deg = 4.0;
+    let mut settings = GuardSettings::new(dir).with_resolution_of(&params);
+    settings.rebuild_threads = 1;
+    Arc::new(Guard::open(params, settings).unwrap())
+}
+
 /// A guard on `params` with its data (store, audit log) in `dir`, its map at their resolution.
 pub fn open_guard(dir: &std::path::Path, params: InstrumentParams) -> Arc<Guard> {
     let settings = GuardSettings::new(dir).with_resolution_of(&params);

@@ -22,7 +22,6 @@ use std::time::{Duration, Instant};
 use prost::Message;
 use tasguard::api::auth::Auth;
 use tasguard::api::pb;
-use tasguard::engine::{Guard, GuardSettings};
 use tonic::transport::Channel;
 use tonic::Code;
 
@@ -394,15 +393,7 @@ fn health_poller(addr: String, stop: Arc<AtomicBool>, late_twice: Arc<AtomicU32>
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn mutated_requests_never_break_the_guard() {
     let dir = tempfile::tempdir().unwrap();
-    let mut params = tasguard::instrument_file::parse_instrument_toml(
-        tasguard::instrument_file::DEFAULT_INSTRUMENT_TOML,
-        "default",
-    )
-    .unwrap();
-    params.cspace.resolution_deg = 4.0;
-    let mut settings = GuardSettings::new(dir.path()).with_resolution_of(&params);
-    settings.rebuild_threads = 1;
-    let guard = Arc::new(Guard::open(params, settings).unwrap());
+    let guard = crate::common::small_default_guard(dir.path());
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = format!("http://{}", listener.local_addr().unwrap());
     let (tx, rx) = tokio::sync::oneshot::channel::<()>();
