@@ -24,8 +24,10 @@ from nicos import session  # noqa: E402
 from nicos.core.sessions import Session  # noqa: E402
 
 import tasguard.nicos as tgn  # noqa: E402
+from tasguard.nicos import gate  # noqa: E402
 
 AXIS_DEVICES = ("mth", "mtt", "sth", "stt", "ath", "att")
+AXIS_OF = dict(zip(AXIS_DEVICES, ("a1", "a2", "a3", "a4", "a5", "a6")))
 #: The embedded default instrument's pose, as the demo setup starts.
 POSE = {"mth": 45.0, "mtt": 90.0, "sth": 45.0, "stt": -90.0, "ath": 45.0, "att": 90.0}
 
@@ -57,6 +59,7 @@ def shipped_setups(tmp_dir, address, rpctimeout=2.0, extra_guard="", demo_replac
     assert n == 1
     with open(os.path.join(tmp_dir, "tasguard.py"), "w") as f:
         f.write(text)
+    shutil.copy(os.path.join(tgn.SETUPS, "tasguard_tas.py"), os.path.join(tmp_dir, "tasguard_tas.py"))
     demo = open(os.path.join(tgn.SETUPS, "tasguard_demo.py")).read()
     for old, new in demo_replace or ():
         assert old in demo, old
@@ -69,7 +72,7 @@ def shipped_setups(tmp_dir, address, rpctimeout=2.0, extra_guard="", demo_replac
 def motors_setup(tmp_dir, name="motors", rename=None):
     """The demo's six virtual motors without the guard (``rename``: {old: new} device names)."""
     demo = open(os.path.join(tgn.SETUPS, "tasguard_demo.py")).read()
-    demo = demo.replace("includes = ['tasguard']", "")
+    demo = demo.replace("includes = ['tasguard_tas']", "")
     for old, new in (rename or {}).items():
         demo, n = re.subn(rf"^    {old} = motor\(", f"    {new} = motor(", demo, flags=re.M)
         assert n == 1, old
@@ -91,11 +94,11 @@ devices = dict(
 
 
 def tas_setup_without_guard(tmp_dir, name="tas_only", includes=("motors",)):
-    """The shipped guard setup with the guard device taken out: the GuardedTAS is left alone."""
-    text = open(os.path.join(tgn.SETUPS, "tasguard.py")).read()
-    text, n = re.subn(r"\n    tasguard = device\(.*?\n    \),\n", "\n", text, flags=re.S)
+    """The shipped TAS setup without the guard setup: the GuardedTAS is left alone."""
+    text = open(os.path.join(tgn.SETUPS, "tasguard_tas.py")).read()
+    text, n = re.subn(r"^includes = \['tasguard'\]$", f"includes = {list(includes)!r}", text, flags=re.M)
     assert n == 1
-    write_setup(tmp_dir, name, f"includes = {list(includes)!r}\n" + text)
+    write_setup(tmp_dir, name, text)
 
 
 def write_setup(tmp_dir, name, text):
@@ -109,6 +112,7 @@ def load(setup_dir, name="tasguard_demo", instant=True):
     s = start_session()
     if s.loaded_setups:
         s.unloadSetup()
+    gate.forget()  # a new NICOS, as far as the guard knows
     s.setSetupPath(setup_dir)
     s.loadSetup(name)
     if instant:
@@ -300,3 +304,66 @@ def _pair_mover():
 
 
 PairMover = _pair_mover()
+
+
+# --- an instrument built as real ones are: Axis over a motor, for every TAS axis -----------------
+def axis_setup(tmp_dir, address, name="axes", guard_params="", extra="", includes=("tasguard_tas",),
+               motor_class="nicos.devices.generic.VirtualMotor", watch=True):
+    """The six axes as ``nicos.devices.generic.Axis`` over ``<name>_mot`` motors (the demo's limits,
+    speeds and pose), the shipped guard and TAS setups, an Experiment for scans. Writes
+    ``tasguard.py`` with ``address`` and ``guard_params`` too."""
+    shipped_setups(tmp_dir, address, rpctimeout=5.0, extra_guard=guard_params, watch=watch)
+    demo = open(os.path.join(tgn.SETUPS, "tasguard_demo.py")).read()
+    motors = re.findall(r"^    (\w+) = motor\('([^']*)', (\([^)]*\)), ([-0-9.]+), ([0-9.]+)\),$", demo, flags=re.M)
+    assert len(motors) == 6, motors
+    lines = []
+    for dev, desc, limits, cur, speed in motors:
+        lines.append(f"    {dev}_mot = device({motor_class!r}, description = 'motor of {dev}', unit = 'deg', "
+                     f"abslimits = {limits}, curvalue = {cur}, speed = {speed}, precision = 0.001),")
+        lines.append(f"    {dev} = device('nicos.devices.generic.Axis', description = {desc!r}, motor = '{dev}_mot', "
+                     f"precision = 0.001, loopdelay = 0.005, maxtries = 3),")
+    write_setup(tmp_dir, name, f"""
+description = 'TAS axes as Axis over motors, with an experiment'
+includes = {list(includes)!r}
+sysconfig = dict(experiment = 'Exp', datasinks = [])
+devices = dict(
+{chr(10).join(lines)}
+    Sample = device('nicos.devices.sample.Sample'),
+    Exp = device('nicos.devices.experiment.Experiment', dataroot = {os.path.join(tmp_dir, 'data')!r},
+                 sample = 'Sample', sendmail = False, serviceexp = 'service', elog = False),
+{extra}
+)
+""")
+    return tmp_dir
+
+
+def _late_motor():
+    from nicos.devices.generic import VirtualMotor
+    from nicos.utils import createThread
+
+    class LateMotor(VirtualMotor):
+        """A real NICOS VirtualMotor whose motion begins ``delay`` seconds after ``start()`` and
+        which reports idle until then (air pads, a brake release); ``stop()`` cancels a start that
+        has not begun, as a controller does."""
+        _delay = 6.0
+        _pending = None
+
+        def doStart(self, target):
+            token = object()
+            self._pending = token
+
+            def later():
+                time.sleep(self._delay)
+                if self._pending is token:
+                    self._pending = None
+                    VirtualMotor.doStart(self, target)
+            createThread(f"late start {self}", later)
+
+        def doStop(self):
+            self._pending = None
+            VirtualMotor.doStop(self)
+
+    return LateMotor
+
+
+LateMotor = _late_motor()

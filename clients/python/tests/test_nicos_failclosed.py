@@ -61,7 +61,7 @@ def test_with_the_tas_every_axis_refuses_when_the_guard_is_missing(setups):
     assert "tasguard" not in s.configured_devices and "tas" in s.devices
     for name in h.AXIS_DEVICES:
         assert_refused(name, h.POSE[name] - 1, "collision guard 'tasguard' is not available",
-                       "not found in configuration")
+                       "it does not exist")
     assert_refused("tas", [1, 0, 0, 0], "collision guard 'tasguard' is not available")
     assert_refused("mono", 1.2, "not available")
 
@@ -98,7 +98,7 @@ def test_alias_axis_is_guarded_and_followed_when_repointed(setups):
     h.motors_setup(setups, "motors_alias", rename={"stt": "stt_m"})
     h.write_setup(setups, "alias", """
 description = 'stt is an alias'
-includes = ['motors_alias', 'tasguard']
+includes = ['motors_alias', 'tasguard_tas']
 devices = dict(
     stt = device('nicos.devices.generic.DeviceAlias', alias = 'stt_m', devclass = 'nicos.core.device.Moveable'),
     stt_b = device('nicos.devices.generic.VirtualMotor', unit = 'deg', abslimits = (-180, 180),
@@ -197,8 +197,8 @@ def test_alias_to_nothing_refuses(setups, daemon):
 
 def test_tas_and_guard_that_disagree_about_an_axis_refuse(setups, daemon):
     # the TAS drives stt_b as a4 (phi), the guard checks stt as a4: a TAS move would be checked wrongly
-    text = open(f"{setups}/tasguard.py").read().replace("phi = STT,", "phi = 'stt_b',")
-    h.write_setup(setups, "tasguard", text)
+    text = open(f"{setups}/tasguard_tas.py").read().replace("phi = STT,", "phi = 'stt_b',")
+    h.write_setup(setups, "tasguard_tas", text)
     h.write_setup(setups, "disagree", """
 description = 'TAS and guard disagree'
 includes = ['tasguard_demo']

@@ -25,6 +25,25 @@ def demo(setups):
     h.unload()
 
 
+EXP_SETUP = """
+description = 'the demo with an experiment, for scans'
+includes = ['tasguard_demo']
+sysconfig = dict(experiment = 'Exp', datasinks = [])
+devices = dict(
+    Sample = device('nicos.devices.sample.Sample'),
+    Exp = device('nicos.devices.experiment.Experiment', dataroot = {dataroot!r}, sample = 'Sample',
+                 sendmail = False, serviceexp = 'service', elog = False),
+)
+"""
+
+
+def assert_no_collision(client, pose):
+    """The daemon as oracle: the pose ({device: physical deg}, no offsets) touches nothing."""
+    angles = {h.AXIS_OF[n]: v for n, v in pose.items()}
+    verdict = client.validate_move(angles, {"a4": angles["a4"]})
+    assert verdict.safe, f"{pose}: {verdict.reason}"
+
+
 def refused(excinfo):
     return str(excinfo.value)
 
@@ -170,34 +189,32 @@ def test_planned_path_driven_through_the_guard(demo, client):
         maw(stt, -175 - 10)  # still guarded afterwards
 
 
-def test_scan_of_two_axes_checks_each_point_as_one_move(setups, tmp_path):
+def test_scan_of_two_axes_checks_each_start_against_what_really_moves(setups, tmp_path, client):
+    """Each point: a device is started only when what then really moves is safe (mtt and stt
+    together fold the arms into each other from point 2 on; NICOS goes on after a refused start,
+    and stt alone may then go where it is safe alone). The daemon is the oracle of every pose."""
     from nicos.commands.scan import scan
+    from nicos.devices.generic import VirtualMotor
 
-    h.write_setup(setups, "exp", f"""
-description = 'the demo with an experiment, for scans'
-includes = ['tasguard_demo']
-sysconfig = dict(experiment = 'Exp', datasinks = [])
-devices = dict(
-    Sample = device('nicos.devices.sample.Sample'),
-    Exp = device('nicos.devices.experiment.Experiment', dataroot = {str(tmp_path)!r}, sample = 'Sample',
-                 sendmail = False, serviceexp = 'service', elog = False),
-)
-""")
-    h.load(setups, "exp")
+    h.write_setup(setups, "exp", EXP_SETUP.format(dataroot=str(tmp_path)))
+    seen = []
+    orig = VirtualMotor.doStart  # what really starts, below the guard's gate (patched before the load)
+
+    def record(self, pos):
+        orig(self, pos)
+        seen.append(h.positions())
+
+    VirtualMotor.doStart = record
     try:
-        seen = []
+        h.load(setups, "exp")
         mtt, stt = h.dev("mtt"), h.dev("stt")
-        orig = type(stt).doStart
-        type(stt).doStart = lambda self, pos: (seen.append((str(self), pos)), orig(self, pos))[1]
-        try:
-            # points 2..4 fold the arms into each other; NICOS skips refused points
-            scan([mtt, stt], [90, -90], [-10, 50], 4)
-        finally:
-            type(stt).doStart = orig
-        assert sorted(seen) == [("mtt", 90.0)] * 2 + [("stt", -90.0)] * 2  # to the start, point 1; no more
-        assert h.positions(["mtt", "stt"]) == {"mtt": 90, "stt": -90}
+        scan([mtt, stt], [90, -90], [-10, 50], 4)
     finally:
+        VirtualMotor.doStart = orig
         h.unload()
+    assert seen
+    for pose in seen:
+        assert_no_collision(client, pose)
 
 
 def test_one_rpc_per_command(demo):

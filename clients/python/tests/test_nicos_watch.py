@@ -32,6 +32,8 @@ SPEED = 3.0  # deg/s of mtt and stt, here and in the daemon's instrument file
 START = {"a1": 45.0, "a2": 90.0, "a3": 45.0, "a4": -90.0, "a5": 45.0, "a6": 90.0}
 TARGET = {"mtt": 110.0, "stt": -110.0}
 MOVE_S = 20.0 / SPEED
+#: The demo setup with mtt and stt at SPEED, as the daemon's file (the guard compares them).
+SPEEDS = (("(0, 180), 90, 0.5)", f"(0, 180), 90, {SPEED})"), ("(-180, 180), -90, 1.0)", f"(-180, 180), -90, {SPEED})"))
 BOUND_S = 3 * MOVE_S  # every wait below ends by then, whatever happens
 PILLAR = """
 [[obstacles]]
@@ -70,7 +72,7 @@ class Lines(logging.Handler):
 def watched(address, tmp_path, cache=None):
     """The demo session on ``address`` (with a NICOS ``cache`` if given), motors moving at SPEED;
     yields (guard, log lines)."""
-    setups = h.shipped_setups(str(tmp_path), address, rpctimeout=5.0)
+    setups = h.shipped_setups(str(tmp_path), address, rpctimeout=5.0, demo_replace=SPEEDS)
     if cache:
         h.write_setup(setups, "cached", f"includes = ['tasguard_demo']\nsysconfig = dict(cache = {cache!r})\n")
     s = h.load(setups, "cached" if cache else "tasguard_demo", instant=False)
@@ -141,7 +143,7 @@ def test_nominal_move_is_watched_to_its_end_and_never_stopped(demo):
 def test_tas_move_is_watched_with_all_its_axes_and_not_stopped(pillar_daemon, tmp_path):
     """maw(tas, ...) changing E drives mth, mtt, sth and stt together, each at the instrument file's
     speed; the watcher gets the six-axis command, sees the four move, and lets the move end."""
-    h.load(h.shipped_setups(str(tmp_path), pillar_daemon.target, rpctimeout=5.0))
+    h.load(h.shipped_setups(str(tmp_path), pillar_daemon.target, rpctimeout=5.0, demo_replace=SPEEDS))
     try:
         maw(h.dev("tas"), [1, 0.05, 0, 0])  # instant (speed 0), to a Q where E = 0.5 meV is safe
         for name, speed in (("mth", 2.0), ("mtt", SPEED), ("sth", 3.0), ("stt", SPEED)):
@@ -255,14 +257,14 @@ def test_hung_daemon_mid_move_stops_the_axes(pillar_daemon, tmp_path):
 
 
 def test_instant_moves_end_their_watch_and_watchmoves_off_starts_none(pillar_daemon, tmp_path):
-    h.load(h.shipped_setups(str(tmp_path / "on"), pillar_daemon.target, rpctimeout=5.0))
+    h.load(h.shipped_setups(str(tmp_path / "on"), pillar_daemon.target, rpctimeout=5.0, demo_replace=SPEEDS))
     try:
         move(h.dev("stt"), -95)  # speed 0: at its target at once
         w = h.dev("tasguard").watcher
         assert w is not None and w.join(BOUND_S) and w.stopped is None
     finally:
         h.unload()
-    h.load(h.shipped_setups(str(tmp_path / "off"), pillar_daemon.target, rpctimeout=5.0, watch=False))
+    h.load(h.shipped_setups(str(tmp_path / "off"), pillar_daemon.target, rpctimeout=5.0, watch=False, demo_replace=SPEEDS))
     try:
         move(h.dev("stt"), -96)
         assert h.dev("tasguard").watcher is None

@@ -129,3 +129,17 @@ def expand(dev: Any, pos: Any) -> Dict[Any, float]:
         raw = real._mapTargetValue(pos)
         return dict(zip(real._attached_moveables, raw))
     return {real: pos}
+
+
+def chain(real: Any) -> list:
+    """[the device that moves, the motor below it, ...]: follows an Axis' attached ``motor``
+    (``nicos.devices.generic.Axis`` starts it from its positioning thread)."""
+    out = [real]
+    dev = real
+    while True:
+        below = getattr(dev, "_adevs", {}).get("motor")
+        if below is None or isinstance(below, list) or any(below is d for d in out):
+            return out
+        below = resolve(below)
+        out.append(below)
+        dev = below

@@ -28,7 +28,7 @@ from nicos.commands import device as _device_commands
 from nicos.core import Moveable
 from nicos.core.scan import Scan
 
-Entry = Tuple[Any, Any]  # (device, position as NICOS will start it)
+Entry = Tuple[Any, Any, bool]  # (device, position as NICOS will start it, whether it may yet be refused)
 
 
 def _code(func: Any, needed: Tuple[str, ...]) -> Tuple[Optional[Any], str]:
@@ -41,8 +41,8 @@ def _code(func: Any, needed: Tuple[str, ...]) -> Tuple[Optional[Any], str]:
     return code, ""
 
 
-_BASEMOVE, _why1 = _code(getattr(_device_commands, "_basemove", None), ("dev_pos_list", "poshook", "movelist"))
-_MOVEDEVICES, _why2 = _code(getattr(Scan, "moveDevices", None), ("devices", "positions"))
+_BASEMOVE, _why1 = _code(getattr(_device_commands, "_basemove", None), ("dev_pos_list", "poshook", "movelist", "devs"))
+_MOVEDEVICES, _why2 = _code(getattr(Scan, "moveDevices", None), ("devices", "positions", "dev"))
 _START, _why3 = _code(getattr(Moveable, "start", None), ("self", "pos"))
 #: Why this NICOS cannot be supported ("" when it can).
 UNSUPPORTED = "; ".join(w for w in (_why1, _why2, _why3) if w)
@@ -59,19 +59,34 @@ def _command_frames() -> List[Any]:
 
 
 def _basemove_entries(loc: dict) -> List[Entry]:
+    """Every entry still to start: ``_basemove`` checks them all, then starts them one by one
+    (``devs``: those started); an entry not yet checked is checked the way NICOS will."""
     from nicos.commands.device import _devposlist  # the same expansion of the arguments NICOS uses
 
+    started = {id(dev) for dev in loc.get("devs") or ()}
     checked = {id(dev): pos for dev, pos in loc.get("movelist") or ()}
     poshook = loc.get("poshook")
     out: List[Entry] = []
     for dev, pos in _devposlist(loc["dev_pos_list"], Moveable):
+        if id(dev) in started:
+            continue
         if id(dev) in checked:
-            out.append((dev, checked[id(dev)]))
+            out.append((dev, checked[id(dev)], False))
             continue
         if poshook:
             pos = poshook(dev, pos)
-        out.append((dev, dev.valuetype(pos)))
+        out.append((dev, dev.valuetype(pos), False))
     return out
+
+
+def _movedevices_entries(loc: dict) -> List[Entry]:
+    """A scan starts its devices one by one and goes on after a refused one: the entries from the
+    one being started on (those before it started or were skipped); the later ones may yet be
+    refused by their own checks."""
+    pairs = list(zip(loc["devices"], loc["positions"]))
+    current = loc.get("dev")
+    first = next((i for i, (d, _) in enumerate(pairs) if d is current), 0)
+    return [(d, p, i > first) for i, (d, p) in enumerate(pairs) if i >= first]
 
 
 def _entries(frame) -> List[Entry]:
@@ -79,13 +94,14 @@ def _entries(frame) -> List[Entry]:
     if frame.f_code is _BASEMOVE:
         return _basemove_entries(loc)
     if frame.f_code is _MOVEDEVICES:
-        return [(dev, pos) for dev, pos in zip(loc["devices"], loc["positions"])]
+        return _movedevices_entries(loc)
     dev = loc["self"]
-    return [(dev, dev.valuetype(loc["pos"]))]
+    return [(dev, dev.valuetype(loc["pos"]), False)]
 
 
 def current_command() -> Tuple[Optional[object], List[Entry]]:
-    """(frame, entries) of the NICOS move command being executed, or (None, []).
+    """(frame, entries) of the NICOS move command being executed, or (None, []); the entries
+    still to start, each (device, position, may yet be refused).
 
     The frame is the outermost recognised one: it identifies the command while it runs (the guard
     keeps one verdict per command). The entries are those of every recognised frame, outermost

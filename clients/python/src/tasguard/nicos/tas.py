@@ -46,21 +46,22 @@ class GuardedTAS(IsController, TAS):
 
     def _guard(self) -> Tuple[Optional[TasGuard], str]:
         """The guard, or None and why every move is refused."""
-        try:
-            guard = session.getDevice(self.guard, source=self)
-        except Exception as err:
-            return None, f"collision guard {self.guard!r} is not available, so no TAS axis may move: {err}"
+        guard = session.devices.get(self.guard)  # not created here: NICOS may be iterating controllers
+        if guard is None:
+            why = session.device_failures.get(self.guard) or "it does not exist (CreateDevice it)"
+            return None, f"collision guard {self.guard!r} is not available, so no TAS axis may move: {why}"
         if not isinstance(guard, TasGuard):
             return None, f"{self.guard!r} is a {type(guard).__name__}, not a tasguard.nicos.TasGuard"
         try:
-            guard._follow_aliases()
             real = self._interlock()
         except ax.AxisError as err:
             return None, f"{self}: {err}"
-        if guard._error:
-            return None, guard._error
-        wrong = [f"{axis} is {dev} here but {guard._real.get(axis, 'nothing')} for {guard}"
-                 for axis, dev in real.items() if guard._real.get(axis) is not dev]
+        why = guard._unusable()
+        if why:
+            return None, why
+        mine = guard._real
+        wrong = [f"{axis} is {dev} here but {mine.get(axis, 'nothing')} for {guard}"
+                 for axis, dev in real.items() if mine.get(axis) is not dev]
         if wrong:
             return None, f"{self} and {guard} disagree about the axes, every move is refused: {'; '.join(wrong)}"
         return guard, ""

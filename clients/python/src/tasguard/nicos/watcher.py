@@ -7,16 +7,20 @@ approved command, in a thread of its own, before the axes start. It sends the dr
 validated (all six start angles, the targets, the motion mode), then a sample every
 ``1 / watchrate`` seconds: the physical angles of the six axes (``read(maxage)``, from the cache
 where it holds a value younger than one sample interval, else from the device) and the axes whose
-status is BUSY. It ends, at the first sample where none of them is BUSY, once the move began (or
-the axes are at their targets, or they have not started within ``START_GRACE_S`` of the check: a
-command that NICOS refused later starts nothing); that sample is not sent (the motion is over, and
-an instant move's jump to its target would read as a very fast motion). A newer approved command
-replaces it (that command includes the axes still moving); the replaced watcher stops nothing.
+status is BUSY. It watches until every axis of the command is at rest at its target, however late a motor
+starts (air pads, brake release): a command whose axes are all idle and away from their targets
+is waiting for its motors, and the stream is opened (with the pose then as the command's start)
+only when one of them moves. It ends when all are at rest at their targets, or at rest after a
+stop or an error (the guard's grant of the axis ended); the last sample is not sent (an instant
+move's jump to its target would read as a very fast motion). A newer approved command replaces it
+(that command includes the axes still moving); the replaced watcher stops nothing.
 
-Stopping: on a STOP answer, on a broken stream, on no answer within ``watchtimeout``, and on any
+Stopping: on a STOP answer, on a broken stream, on no answer within its answer timeout (the
+guard's ``watchtimeout``, or 3 measured round trips of the link when that is longer), and on any
 error of the watcher itself, it calls ``stop()`` on every axis of the command and every axis that
 is BUSY, each in a thread of its own (one slow controller does not delay the others), and logs one
-error line with the axes and the daemon's reason. Nothing in that path asks the daemon or waits
+error line with the axes and the daemon's reason; the next wait on those axes (``maw``, a scan)
+raises :class:`~tasguard.nicos.gate.CollisionStop`, a ``MoveError`` that also ends a scan. Nothing in that path asks the daemon or waits
 for it. NICOS's own ``stop()`` never asks the guard either.
 """
 from __future__ import annotations
@@ -31,8 +35,6 @@ from nicos.utils import createThread
 
 from ..monitor import MonitorAnswer
 
-#: A command whose axes have not started this long after its check is taken as not started.
-START_GRACE_S = 5.0
 _AT_TARGET_DEG = 1e-3  # at its target: within this, or within the device's precision
 
 
@@ -83,16 +85,17 @@ class MotionWatcher:
             self.done.set()
 
     def _watch(self) -> None:
-        command = {"start": self._start, "target": self._target, "mode": self._mode}
-        with self._client.monitor(command=command, start_t_s=self._t0,
-                                  answer_timeout_s=self._answer_timeout_s) as m:
-            began = False
-            due = self._t0
+        start = self._wait_for_motion()
+        if start is None:
+            return
+        command = {"start": start, "target": self._target, "mode": self._mode}
+        t0 = self._clock()
+        with self._client.monitor(command=command, start_t_s=t0, answer_timeout_s=self._answer_timeout_s) as m:
+            due = t0
             while not self._cancelled.is_set():
                 now = self._clock()
                 angles, busy = self.sample()
-                if not busy and (began or self._at_targets(angles) or now - self._t0 > START_GRACE_S):
-                    # over (nothing left to stop): an instant move's jump to its target is not sent
+                if not busy and self._over(angles):
                     self._guard.log.debug("collision monitor: %s done, %d samples", describe_axes(self._target),
                                           len(self.answers))
                     return
@@ -104,9 +107,32 @@ class MotionWatcher:
                 if answer.stop:
                     self._halt(answer, busy)
                     return
-                began = began or bool(busy)
                 due = max(due + self._period, self._clock())
                 self._cancelled.wait(due - self._clock())
+
+    def _wait_for_motion(self) -> Optional[Dict[str, float]]:
+        """Polls until an axis moves (BUSY, or away from the validated start); returns the pose then,
+        or None when the command is over without moving (at its targets, stopped, refused)."""
+        while not self._cancelled.is_set():
+            angles, busy = self.sample()
+            moved = any(abs(angles[a] - self._start.get(a, angles[a])) > self._tolerance(a) for a in self._target)
+            if not busy and self._over(angles):
+                return None
+            if busy or moved:
+                return dict(self._start) if not moved else angles
+            self._cancelled.wait(self._period)
+        return None
+
+    def _over(self, angles: Mapping[str, float]) -> bool:
+        """Nothing of the command is left to watch: at rest at the targets, or no axis has a grant
+        any more (stopped, in error, replaced)."""
+        if self._at_targets(angles):
+            return True
+        grants = getattr(self._guard, "_grants", None)
+        return grants is not None and not any(a in grants for a in self._target)
+
+    def _tolerance(self, axis: str) -> float:
+        return max(_AT_TARGET_DEG, float(getattr(self._guard._real[axis], "precision", 0) or 0))
 
     def sample(self) -> Tuple[Dict[str, float], List[str]]:
         """(physical angles of the six axes, the axes whose status is BUSY)."""
@@ -120,8 +146,7 @@ class MotionWatcher:
 
     def _at_targets(self, angles: Mapping[str, float]) -> bool:
         for axis, goal in self._target.items():
-            tolerance = max(_AT_TARGET_DEG, float(getattr(self._guard._real[axis], "precision", 0) or 0))
-            if abs(angles[axis] - goal) > tolerance:
+            if abs(angles[axis] - goal) > self._tolerance(axis):
                 return False
         return True
 
@@ -141,6 +166,9 @@ class MotionWatcher:
         axes = sorted(set(self._target) | set(busy) | set(answer.stop_axes))
         devices = [self._guard._real[a] for a in axes if a in self._guard._real]
         self.stopped, self.stopped_devices = answer, devices
+        halted = getattr(self._guard, "halted", None)
+        if halted is not None:
+            halted(axes, f"collision monitor STOP: {answer.reason}")
         for dev in devices:
             createThread(f"tasguard stop {dev}", _stop, (dev, self._guard.log))
         self._guard.log.error("collision monitor: STOP, stopping %s: %s", ", ".join(map(str, devices)) or "nothing",

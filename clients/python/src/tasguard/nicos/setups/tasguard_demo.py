@@ -1,5 +1,5 @@
 # tasguard demo: six virtual motors at the embedded default instrument's pose (the daemon's
-# `tasguard serve` without --instrument), guarded by the setup `tasguard`.
+# `tasguard serve` without --instrument), guarded by the setup `tasguard` (through `tasguard_tas`).
 #
 #   tasguard serve --listen 127.0.0.1:50051 --data-dir /tmp/tasguard-demo
 #   NICOS: NewSetup('tasguard_demo')
@@ -10,7 +10,7 @@
 
 description = 'tasguard demo: virtual TAS axes on the default instrument'
 group = 'basic'
-includes = ['tasguard']
+includes = ['tasguard_tas']
 
 
 def motor(description, limits, curvalue, speed):
