@@ -8,6 +8,7 @@ Geometry of the default instrument used here: stt -> -175 swings the analyser in
 monochromator shielding; mtt -> 120 and stt -> 60 are each safe alone and collide together; with
 stt at -130, mtt -> 20 alone drives the monochromator into the south wall.
 """
+import re
 import threading
 import time
 
@@ -234,3 +235,92 @@ def test_is_allowed_has_no_side_effects(axes):
         assert not h.dev("stt").isAllowed(-175)[0]
     assert guard._grants == {} and guard.watcher is None
     assert physical() == h.POSE
+
+
+@pytest.mark.parametrize("change,why", [
+    (("motionmode = 'simultaneous'", "motionmode = 'linear'"), "collision guard could not be created"),
+    (("instrument = 'generic-tas'", "instrument = 'other-tas'"), "serves instrument 'generic-tas', this setup is for"),
+    (("fingerprint = ''", "fingerprint = '0123456789abcdef'"), "has fingerprint"),
+    (("axes = [MTH, MTT, STH, STT, ATH, ATT]", "axes = [MTH, MTT, STH, STT, ATH, ATT], "
+      "axismap = {'mth': 'a1', 'mtt': 'a2', 'sth': 'a4', 'stt': 'a3', 'ath': 'a5', 'att': 'a6'}"),
+     "the daemon models"),
+])
+def test_a_misconfigured_guard_refuses_with_the_reason(tmp_path, daemon, client, change, why):
+    setups = h.axis_setup(str(tmp_path), daemon.target, watch=False)
+    text = open(f"{setups}/tasguard.py").read()
+    if change[0] == "motionmode = 'simultaneous'":
+        text = text.replace("fingerprint = '',", "fingerprint = '', motionmode = 'simultaneous',")
+    assert change[0] in text
+    h.write_setup(setups, "tasguard", text.replace(change[0], change[1]))
+    h.load(setups, "axes")
+    try:
+        before = physical()
+        for attempt in (lambda: maw(h.dev("stt"), -175), lambda: maw(h.dev("stt"), -60), lambda: maw("mtt_mot", 89)):
+            with pytest.raises(NicosError, match=why):
+                attempt()
+        assert physical() == before
+        assert_no_collision(client)
+    finally:
+        h.unload()
+
+
+@pytest.mark.parametrize("motor,param,why", [
+    ("stt_mot", "unit = 'rad'", "is in 'rad'"),
+    ("stt_mot", "speed = 5.0", "moves at 5 deg/s, the daemon models 1 deg/s"),
+    ("mtt_mot", "abslimits = (-10, 180)", "abslimits are [-10, 180] deg physical, wider than the daemon's [0, 180]"),
+])
+def test_nicos_unlike_the_daemons_instrument_refuses(tmp_path, daemon, motor, param, why):
+    setups = h.axis_setup(str(tmp_path), daemon.target, watch=False)
+    text = open(f"{setups}/axes.py").read()
+    line = next(x for x in text.splitlines() if x.startswith(f"    {motor} = device("))
+    key = param.split(" = ")[0]
+    new = re.sub(rf"{key} = (\([^)]*\)|[^,]*),", f"{param},", line, count=1)
+    assert new != line, (motor, key)
+    text = text.replace(line, new)
+    h.write_setup(setups, "axes", text)
+    h.load(setups, "axes")
+    try:
+        with pytest.raises(LimitError, match=re.escape(why)):
+            maw(h.dev("stt"), -60)
+        assert physical()["stt"] == -90
+    finally:
+        h.unload()
+
+
+def test_tas_senses_unlike_the_daemons_refuse(tmp_path, daemon):
+    setups = h.axis_setup(str(tmp_path), daemon.target, watch=False)
+    text = open(f"{setups}/tasguard_tas.py").read().replace("scatteringsense = (1, -1, 1),",
+                                                            "scatteringsense = (1, 1, 1),")
+    h.write_setup(setups, "tasguard_tas", text)
+    h.load(setups, "axes")
+    try:
+        with pytest.raises(LimitError, match="the TAS drives a4 with scattering sense \\+1, the daemon's sense is -1"):
+            maw(h.dev("stt"), -60)
+    finally:
+        h.unload()
+
+
+def test_drop_in_guard_for_an_instrument_with_its_own_tas(tmp_path, daemon, client):
+    """The instrument's own plain nicos.devices.tas.TAS, mono, ana and cell; the shipped guard
+    setup added: a TAS move that would collide starts nothing, one that is safe drives."""
+    setups = h.axis_setup(str(tmp_path), daemon.target, watch=False, includes=())
+    own = open(f"{setups}/tasguard_tas.py").read().replace("includes = ['tasguard']", "includes = ['axes']")
+    own = own.replace("device('tasguard.nicos.GuardedTAS',", "device('nicos.devices.tas.TAS',").replace(
+        "        guard = 'tasguard',\n", "")
+    h.write_setup(setups, "instrument", own)
+    h.load(setups, "instrument")
+    try:
+        assert type(h.dev("tas")).__name__ == "TAS"
+        maw(h.dev("stt"), -60)  # unguarded for now: the instrument as it was
+        AddSetup("tasguard")
+        before = physical()
+        with pytest.raises(NicosError, match="collision guard refuses"):
+            maw(h.dev("tas"), [2.5, 0, 0, 0])
+        assert physical() == before
+        with pytest.raises(NicosError, match="collision guard refuses"):
+            maw(h.dev("stt"), -175)
+        maw(h.dev("tas"), [1, 0, 0, 0])
+        assert physical() != before
+        assert_no_collision(client)
+    finally:
+        h.unload()

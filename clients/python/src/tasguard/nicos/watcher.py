@@ -34,6 +34,7 @@ from nicos.core import status
 from nicos.utils import createThread
 
 from ..monitor import MonitorAnswer
+from .stream import PipelinedMonitor
 
 _AT_TARGET_DEG = 1e-3  # at its target: within this, or within the device's precision
 
@@ -56,7 +57,7 @@ class MotionWatcher:
         self._cancelled = threading.Event()
         #: The answers so far (the last 100,000), for inspection.
         self.answers: Deque[MonitorAnswer] = deque(maxlen=100_000)
-        #: Seconds from reading a sample to having its answer, per sample (as ``answers``).
+        #: Seconds from sending a sample to having its answer, per answered sample.
         self.round_trips_s: Deque[float] = deque(maxlen=100_000)
         #: Why the axes were stopped (the STOP answer, or the failure), None while they were not.
         self.stopped: Optional[MonitorAnswer] = None
@@ -90,7 +91,7 @@ class MotionWatcher:
             return
         command = {"start": start, "target": self._target, "mode": self._mode}
         t0 = self._clock()
-        with self._client.monitor(command=command, start_t_s=t0, answer_timeout_s=self._answer_timeout_s) as m:
+        with PipelinedMonitor(self._client, command, t0, self._answer_timeout_s, self._clock) as m:
             due = t0
             while not self._cancelled.is_set():
                 now = self._clock()
@@ -99,16 +100,20 @@ class MotionWatcher:
                     self._guard.log.debug("collision monitor: %s done, %d samples", describe_axes(self._target),
                                           len(self.answers))
                     return
-                answer = m.sample(now, angles, moving=busy)
-                if self._cancelled.is_set():
-                    return  # replaced meanwhile: the newer watcher answers for these axes
-                self.answers.append(answer)
-                self.round_trips_s.append(self._clock() - now)
-                if answer.stop:
-                    self._halt(answer, busy)
-                    return
+                m.send(now, angles, busy)
                 due = max(due + self._period, self._clock())
-                self._cancelled.wait(due - self._clock())
+                while True:  # the answers until the next sample is due
+                    for answer, rtt in m.answers(wait_s=max(0.0, due - self._clock())):
+                        if self._cancelled.is_set():
+                            return  # replaced meanwhile: the newer watcher answers for these axes
+                        self.answers.append(answer)
+                        if rtt:
+                            self.round_trips_s.append(rtt)
+                        if answer.stop:
+                            self._halt(answer, busy)
+                            return
+                    if self._clock() >= due or self._cancelled.is_set():
+                        break
 
     def _wait_for_motion(self) -> Optional[Dict[str, float]]:
         """Polls until an axis moves (BUSY, or away from the validated start); returns the pose then,
