@@ -6,7 +6,7 @@
 Runs the release daemon (embedded default instrument), loads the shipped demo setup (six
 VirtualMotors at speed 0, the guard with its watcher on, the GuardedTAS) and times ``maw(stt, x)``
 (one axis, safe) and ``maw(mtt, a, stt, b)`` (two axes) N times each, alternating targets, then
-the same moves in a session without the guard. Prints one JSON object: per case the median,
+the same moves in a session without the guard. Prints one JSON object (the last line): per case the median,
 p90 and max in milliseconds, and the guard's share (median guarded - median unguarded).
 """
 import argparse
@@ -66,7 +66,7 @@ def main():
     out = {"machine": f"{platform.node()} {platform.machine()} {os.cpu_count()} cpus (shared)",
            "daemon": os.path.basename(conftest.BIN), "guarded": guarded, "unguarded": plain,
            "guard_median_ms": {k: round(guarded[k]["median_ms"] - plain[k]["median_ms"], 3) for k in guarded}}
-    print(json.dumps(out, indent=1))
+    print(json.dumps(out))  # one line, the last: NICOS logs to stdout before it
 
 
 if __name__ == "__main__":

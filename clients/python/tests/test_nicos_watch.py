@@ -256,12 +256,16 @@ def test_hung_daemon_mid_move_stops_the_axes(pillar_daemon, tmp_path):
         proxy.close()
 
 
-def test_instant_moves_end_their_watch_and_watchmoves_off_starts_none(pillar_daemon, tmp_path):
+def test_instant_moves_need_no_watch_and_watchmoves_off_starts_none(pillar_daemon, tmp_path):
     h.load(h.shipped_setups(str(tmp_path / "on"), pillar_daemon.target, rpctimeout=5.0, demo_replace=SPEEDS))
     try:
-        move(h.dev("stt"), -95)  # speed 0: at its target at once
+        move(h.dev("stt"), -95)  # speed 0: at its target at once, nothing to watch
+        assert h.dev("tasguard").watcher is None and h.positions(["stt"]) == {"stt": -95}
+        h.dev("stt").speed = SPEED
+        h.dev("stt")._base_loop_delay = 0.02
+        move(h.dev("stt"), -96)  # a real move is watched to its end
         w = h.dev("tasguard").watcher
-        assert w is not None and w.join(BOUND_S) and w.stopped is None
+        assert w is not None and w.join(BOUND_S) and w.stopped is None and w.answers
     finally:
         h.unload()
     h.load(h.shipped_setups(str(tmp_path / "off"), pillar_daemon.target, rpctimeout=5.0, watch=False, demo_replace=SPEEDS))

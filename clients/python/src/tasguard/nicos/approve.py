@@ -11,8 +11,9 @@
   check until it is at rest at that target (however late its motor starts), stopped, or in error.
   The motor below an Axis may start to the granted target (the Axis' positioning thread does, also
   again on a retry) without a new question.
-- :class:`Memo`: the same question (start, targets, mode) asked again within ``ttl_s`` gets the
-  same answer (``isAllowed`` asks just before ``doStart`` does): a pure function's cache.
+- :class:`Memo`: the same question (start, targets, mode) asked again by the same command within
+  ``ttl_s`` gets the same answer (``isAllowed`` asks just before ``doStart`` does); a later
+  command asks the daemon again (the obstacles may have changed).
 """
 from __future__ import annotations
 
@@ -24,15 +25,15 @@ SAME_DEG = 1e-6  # a target within this of the approved one is the approved one
 
 
 class Approval:
-    def __init__(self, frame: Any, goals: Dict[str, float], start: Dict[str, float], moving: Dict[str, float],
-                 watcher: Any = None):
+    def __init__(self, frame: Any, goals: Dict[str, float], start: Dict[str, float], moving: Dict[str, float]):
         self.frame = frame
         self.thread = threading.get_ident()
         self.goals = dict(goals)
         self.start = dict(start)
         self.moving = dict(moving)  # axes moving at the check (not in goals), their targets
         self.started: Set[str] = set()
-        self.watcher = watcher
+        self.watch: Optional[Tuple[Dict[str, float], Dict[str, float]]] = None  # (start, targets) to watch
+        self.watching = False
 
     def covers(self, frame: Any, goals: Dict[str, float], axis: str, start: Dict[str, float],
                moving: Dict[str, float], tolerance: Dict[str, float]) -> bool:

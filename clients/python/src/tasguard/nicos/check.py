@@ -13,7 +13,8 @@ with the session's lock held, and its answer holds until that ``doStart`` return
    every axis already moving (or granted and not yet arrived) to its target.
 
 ``isAdevTargetAllowed`` (NICOS asks it in ``isAllowed``, before any start) asks the same question
-for the whole command and remembers nothing but the answer (:class:`~tasguard.nicos.approve.Memo`).
+for the whole command and remembers nothing but the answer, for the same question within the same
+command (:class:`~tasguard.nicos.approve.Memo`: ``isAllowed`` asks just before ``doStart`` does).
 """
 from __future__ import annotations
 
@@ -104,20 +105,25 @@ class Checks:
         return max(1e-3, float(getattr(self._chains[axis][0], "precision", 0) or 0))
 
     # --- one question -------------------------------------------------------------------------
-    def _ask(self, start, goals, moving, begun) -> Tuple[bool, str]:
+    def _ask(self, start, goals, moving, begun, frame=None) -> Tuple[bool, str]:
         target = {a: t for a, t in moving.items() if a not in goals}
         target.update({a: t for a, (_, t, _) in goals.items()})
         what = describe({name: u for name, _, u in goals.values()})
         still = {self._names.get(a, a): t for a, t in moving.items() if a not in goals}
         if still:
             what += f" while {describe(still)} still moving"
-        key = self._memo.key(start, target, self._checker.mode)
-        decision = self._memo.get(key)
+        key = (id(frame), self._memo.key(start, target, self._checker.mode)) if frame is not None else None
+        decision = self._memo.get(key) if key is not None else None
         if decision is None:
             t0 = time.monotonic()
             decision = self._checker.check(start, target, what, started_at=begun)
             self._rtts = (self._rtts + [time.monotonic() - t0])[-20:]
-            self._memo.put(key, decision)
+            if key is not None:
+                self._memo.put(key, (frame, decision))
+        elif decision[0] is not frame:
+            return self._ask(start, goals, moving, begun)  # another command that reused the id
+        else:
+            decision = decision[1]
         return decision
 
     def _unusable(self) -> str:
@@ -147,7 +153,7 @@ class Checks:
             start, moving = self._pose()
             if self._covered(frame, goals, found[0], start, moving):
                 return True, ""  # the start this asks about is part of an approved command
-            return self._ask(start, goals, moving, begun)
+            return self._ask(start, goals, moving, begun, frame)
         except Exception as err:  # fail closed, whatever went wrong
             return False, f"collision guard refuses {adev} -> {adevtarget!r}: {type(err).__name__}: {err}"
 
@@ -170,11 +176,14 @@ class Checks:
             if not ok:
                 raise LimitError(dev, f"moving to {dev.format(target, unit=True)} is not allowed: {why}")
             try:
-                return orig(target)
+                result = orig(target)
             except BaseException:
                 if axis is not None:
                     self._grants.pop(axis, None)
                 raise
+            if axis is not None:
+                self._watch_if_moving(self._grants.get(axis))
+            return result
         finally:
             LOCK.release()
 
@@ -201,7 +210,7 @@ class Checks:
             approval.started.add(axis)
             self._grant(axis, goals[axis][1], approval)
             return True, "", axis
-        ok, why = self._ask(start, goals, moving, begun)
+        ok, why = self._ask(start, goals, moving, begun, frame)
         if not ok:
             return False, why, None
         approval = Approval(frame, {a: t for a, (_, t, _) in goals.items()}, start,
@@ -211,7 +220,7 @@ class Checks:
         self._grant(axis, goals[axis][1], approval)
         target_all = dict(approval.moving)
         target_all.update(approval.goals)
-        self._watch(start, target_all)
+        approval.watch = (start, target_all)
         return True, "", axis
 
     def _stale(self, dev: Any) -> str:
@@ -237,10 +246,25 @@ class Checks:
         self._grants[axis] = Grant(target, approval)
         self._halts.pop(axis, None)
 
-    def _watch(self, start, target) -> None:
-        if not self.watchmoves or not target or self._mode == SIMULATION:
+    def _watch_if_moving(self, grant: Optional[Grant]) -> None:
+        """After a start: the approved command gets its watcher once one of its started (or
+        already moving) axes is not at rest at its target; a move that is over at once (an
+        instant motor) needs none."""
+        approval = grant.approval if grant is not None else None
+        if approval is None or approval.watch is None or approval.watching:
             return
-        self.moveApproved(start, target)
+        if not self.watchmoves or self._mode == SIMULATION:
+            return
+        for axis in set(approval.started) | set(approval.moving):
+            chain = self._chains.get(axis)
+            goal = approval.watch[1].get(axis)
+            if chain is None or goal is None:
+                continue
+            if any(d.status()[0] == status.BUSY for d in chain) or \
+                    abs(self.to_physical(axis, 0, chain[0].read()) - goal) > self.tolerance(axis):
+                approval.watching = True
+                self.moveApproved(*approval.watch)
+                return
 
     # --- what the gate reports -----------------------------------------------------------------
     def stopped(self, dev: Any) -> None:

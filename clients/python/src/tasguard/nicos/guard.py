@@ -391,9 +391,9 @@ class TasGuard(Checks, IsController, Moveable):
         if why:
             return False, why
         try:
-            _, goals = self._goals()
+            frame, goals = self._goals()
             start, moving = self._pose()
-            return self._ask(start, goals, moving, time.monotonic())
+            return self._ask(start, goals, moving, time.monotonic(), frame)
         except Exception as err:
             return False, f"collision guard refuses the move: {type(err).__name__}: {err}"
 
