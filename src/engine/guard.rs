@@ -273,8 +273,11 @@ impl Guard {
         });
         tracing::info!(
             actor = %req.actor,
+            version_before = cur.obstacles_version,
             version = outcome.obstacles_version,
+            etag_before = %outcome.etag_before,
             etag = %outcome.etag_after,
+            ops = %ops_line(&entry.ops),
             "obstacles updated"
         );
         self.shared.emit(Event::ObstaclesChanged {
@@ -407,4 +410,20 @@ fn stored_of(s: &Snapshot) -> Stored {
         etag: s.etag.clone(),
         obstacles: s.obstacles().to_vec(),
     }
+}
+
+/// The ops of an update for its log line: the first ten, then how many more (the audit trail
+/// has them all).
+fn ops_line(ops: &[String]) -> String {
+    const SHOWN: usize = 10;
+    let mut line = ops
+        .iter()
+        .take(SHOWN)
+        .cloned()
+        .collect::<Vec<_>>()
+        .join("; ");
+    if ops.len() > SHOWN {
+        line.push_str(&format!("; … and {} more", ops.len() - SHOWN));
+    }
+    line
 }

@@ -22,6 +22,7 @@ use prometheus_client::registry::Registry;
 use crate::api::vocab::Word;
 use crate::api::{pb, Recorder};
 use crate::engine::{Event, Guard, RebuildState};
+use crate::server::log_summary::LogSummary;
 
 #[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
 struct RequestLabels {
@@ -58,6 +59,8 @@ pub struct Metrics {
     obstacles_version: Gauge,
     /// Serialises scrapes (the engine counters are brought up to date under it).
     scrape: Mutex<()>,
+    /// Failed and shed calls for the log's summary line ([`LogSummary`]).
+    pub summary: LogSummary,
 }
 
 /// gRPC methods we label by name; anything else is `other`, so a client cannot grow the label
@@ -225,6 +228,7 @@ impl Metrics {
             obstacles,
             obstacles_version,
             scrape: Mutex::new(()),
+            summary: LogSummary::default(),
         }
     }
 
@@ -384,15 +388,15 @@ where
         Box::pin(async move {
             let res = fut.await;
             let code = match &res {
-                Ok(r) => code_name(
-                    r.headers()
-                        .get("grpc-status")
-                        .and_then(|v| v.to_str().ok()?.parse::<i32>().ok())
-                        .map_or(tonic::Code::Ok, tonic::Code::from),
-                ),
-                Err(_) => "UNAVAILABLE",
+                Ok(r) => r
+                    .headers()
+                    .get("grpc-status")
+                    .and_then(|v| v.to_str().ok()?.parse::<i32>().ok())
+                    .map_or(tonic::Code::Ok, tonic::Code::from),
+                Err(_) => tonic::Code::Unavailable,
             };
-            metrics.request(method, code, start.elapsed());
+            metrics.request(method, code_name(code), start.elapsed());
+            metrics.summary.record(code);
             res
         })
     }

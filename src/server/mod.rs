@@ -4,6 +4,7 @@
 
 pub mod console;
 pub mod incoming;
+pub mod log_summary;
 pub mod metrics;
 pub mod settings;
 
@@ -89,6 +90,7 @@ pub async fn run(
         tls,
         metrics_listener,
         max_connections: None,
+        log_summary: Some(settings.log_summary),
     };
     let result = serve_with(listener, guard.clone(), auth, opts, shutdown)
         .await
@@ -106,6 +108,8 @@ pub struct RunOptions {
     pub metrics_listener: Option<TcpListener>,
     /// Connections open at once; `None` = [`incoming::MAX_CONNECTIONS`].
     pub max_connections: Option<usize>,
+    /// Interval of the failed/shed summary line; `None` = [`log_summary::INTERVAL`].
+    pub log_summary: Option<Duration>,
 }
 
 /// Serves until `shutdown` completes; health is SERVING once the first road map is ready.
@@ -204,6 +208,16 @@ pub async fn serve_with(
         tokio::spawn(watchdog(guard.clone(), period))
     });
     let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
+    let summary_task = {
+        let (m, mut rx) = (metrics.clone(), stop_rx.clone());
+        let every = opts.log_summary.unwrap_or(log_summary::INTERVAL);
+        tokio::spawn(async move {
+            let stop = async move {
+                let _ = rx.wait_for(|stop| *stop).await;
+            };
+            log_summary::run(m, every, stop).await;
+        })
+    };
     let metrics_task = opts.metrics_listener.map(|l| {
         let (m, g, mut rx) = (metrics.clone(), guard.clone(), stop_rx.clone());
         tokio::spawn(async move {
@@ -256,20 +270,22 @@ pub async fn serve_with(
         gates.clone(),
     ))
     .max_decoding_message_size(MAX_REQUEST_BYTES);
-    // One line per RPC: method (span), gRPC status class and latency.
+    // One line per RPC (method, status class, latency) at `debug` only: at the default
+    // level, failed and shed calls are counted into one summary line per interval
+    // (`log_summary`), and per-request figures are the metrics endpoint's.
     let trace = tower_http::trace::TraceLayer::new_for_grpc()
         .make_span_with(
-            |req: &http::Request<_>| tracing::info_span!("rpc", method = %req.uri().path()),
+            |req: &http::Request<_>| tracing::debug_span!("rpc", method = %req.uri().path()),
         )
         .on_request(())
         .on_response(
             tower_http::trace::DefaultOnResponse::new()
-                .level(tracing::Level::INFO)
+                .level(tracing::Level::DEBUG)
                 .latency_unit(tower_http::LatencyUnit::Micros),
         )
         .on_failure(
             tower_http::trace::DefaultOnFailure::new()
-                .level(tracing::Level::WARN)
+                .level(tracing::Level::DEBUG)
                 .latency_unit(tower_http::LatencyUnit::Micros),
         );
     let layers = tower::ServiceBuilder::new()
@@ -324,5 +340,8 @@ pub async fn serve_with(
     if let Some(t) = metrics_task {
         let _ = t.await;
     }
+    // Its last line is written once the shutdown was signalled; after a serve error, it waits
+    // for nothing.
+    let _ = tokio::time::timeout(Duration::from_millis(500), summary_task).await;
     result
 }

@@ -73,6 +73,8 @@ pub struct ServeSettings {
     pub metrics_listen: Option<SocketAddr>,
     /// Most obstacles the store holds (updates beyond are RESOURCE_EXHAUSTED).
     pub max_obstacles: usize,
+    /// Interval of the log's summary line of failed and shed calls (1 s … 1 day).
+    pub log_summary: std::time::Duration,
 }
 
 impl Default for ServeSettings {
@@ -89,6 +91,7 @@ impl Default for ServeSettings {
             tls_key: None,
             metrics_listen: None,
             max_obstacles: crate::engine::DEFAULT_MAX_OBSTACLES,
+            log_summary: crate::server::log_summary::INTERVAL,
         }
     }
 }
@@ -109,6 +112,7 @@ pub struct ServeFile {
     pub tls_key: Option<PathBuf>,
     pub metrics_listen: Option<String>,
     pub max_obstacles: Option<usize>,
+    pub log_summary_s: Option<u64>,
 }
 
 /// Command-line overrides.
@@ -126,6 +130,13 @@ pub struct ServeFlags {
 fn addr(s: &str, what: &str) -> Result<SocketAddr, String> {
     s.parse()
         .map_err(|e| format!("{what}: '{s}' is not an address like 127.0.0.1:50051 ({e})"))
+}
+
+fn summary_interval(s: u64, what: &str) -> Result<std::time::Duration, String> {
+    if !(1..=86_400).contains(&s) {
+        return Err(format!("{what}: must be 1 … 86400 s, got {s}"));
+    }
+    Ok(std::time::Duration::from_secs(s))
 }
 
 /// Layers defaults < file < environment (`TASGUARD_*`) < flags.
@@ -148,6 +159,9 @@ pub fn layer(
         }
         s.rebuild_threads = f.rebuild_threads.unwrap_or(s.rebuild_threads);
         s.max_obstacles = f.max_obstacles.unwrap_or(s.max_obstacles);
+        if let Some(v) = f.log_summary_s {
+            s.log_summary = summary_interval(v, &format!("{name}: key 'log_summary_s'"))?;
+        }
         s.tls_cert = f.tls_cert.or(s.tls_cert);
         s.tls_key = f.tls_key.or(s.tls_key);
         if let Some(l) = f.metrics_listen {
@@ -174,6 +188,12 @@ pub fn layer(
     }
     if let Some(v) = env("TASGUARD_TLS_KEY") {
         s.tls_key = Some(v.into());
+    }
+    if let Some(v) = env("TASGUARD_LOG_SUMMARY_S") {
+        let n = v.trim().parse().map_err(|_| {
+            format!("TASGUARD_LOG_SUMMARY_S: '{v}' is not a whole number of seconds")
+        })?;
+        s.log_summary = summary_interval(n, "TASGUARD_LOG_SUMMARY_S")?;
     }
     if let Some(l) = env("TASGUARD_METRICS_LISTEN") {
         s.metrics_listen = Some(addr(&l, "TASGUARD_METRICS_LISTEN")?);

@@ -19,6 +19,7 @@ mod cspace_grid;
 mod engine;
 mod evaluate;
 mod fuzz;
+mod logs_e2e;
 mod monitor_e2e;
 mod monitor_property;
 mod monitor_scenarios;

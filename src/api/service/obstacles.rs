@@ -27,7 +27,25 @@ pub(super) async fn get_obstacles(
     }))
 }
 
+/// Refused mutations are logged, a few a minute at most (a client can repeat one at will).
+static REFUSALS: crate::telemetry::RateLimit = crate::telemetry::RateLimit::new(10, 60);
+
 pub(super) async fn update_obstacles(
+    svc: &Service,
+    req: Request<pb::UpdateObstaclesRequest>,
+) -> Result<Response<pb::UpdateObstaclesResponse>, Status> {
+    let peer = req.remote_addr();
+    let answer = apply_update(svc, req).await;
+    if let Err(status) = &answer {
+        if let Some(suppressed) = REFUSALS.allow() {
+            tracing::warn!(peer = ?peer, code = ?status.code(), message = status.message(),
+                suppressed, "obstacle update refused");
+        }
+    }
+    answer
+}
+
+async fn apply_update(
     svc: &Service,
     req: Request<pb::UpdateObstaclesRequest>,
 ) -> Result<Response<pb::UpdateObstaclesResponse>, Status> {
