@@ -37,7 +37,7 @@ def axes(setups):
 
 def physical():
     """{axis device: motor position} (no offsets in these tests): what really is."""
-    return {n: round(h.dev(f"{n}_mot").curvalue, 6) for n in h.AXIS_DEVICES}
+    return {n: round(h.dev(f"{n}_mot" if f"{n}_mot" in session.devices else n).curvalue, 6) for n in h.AXIS_DEVICES}
 
 
 def assert_no_collision(client, pose=None):
@@ -96,11 +96,20 @@ def test_the_motor_below_the_axis_is_guarded(axes, client):
     assert_no_collision(client)
 
 
-def test_two_threads_cannot_both_pass(setups, client):
+@pytest.mark.parametrize("setup,motors", [("axes", ("mtt_mot", "stt_mot")), ("tasguard_demo", ("mtt", "stt"))])
+def test_two_threads_cannot_both_pass(daemon, client, tmp_path, setup, motors):
+    """Each check takes 0.3 s (a slow link), so the two threads' checks overlap. Axes over
+    motors, and plain motors."""
+    proxy = h.Proxy(daemon.target, delay_s=0.3)
+    setups = h.axis_setup(str(tmp_path), proxy.address, watch=False)
+    if setup == "tasguard_demo":
+        text = open(f"{setups}/tasguard.py").read().replace("watchmoves = True,", "watchmoves = False,")
+        h.write_setup(setups, "tasguard", text)
     for trial in range(3):
-        h.load(setups, "axes", instant=False)
+        h.load(setups, setup, instant=False)
         try:
-            h.dev("mtt_mot").speed = h.dev("stt_mot").speed = 40.0
+            for name in motors:
+                h.dev(name).speed = 40.0
             errors = []
 
             def drive(name, target):
@@ -120,6 +129,7 @@ def test_two_threads_cannot_both_pass(setups, client):
             assert_no_collision(client, end)
         finally:
             h.unload()
+    proxy.close()
 
 
 def test_a_device_created_later_and_an_alias_to_it_are_guarded(setups, daemon, client):

@@ -267,6 +267,9 @@ class TasGuard(Checks, IsController, Moveable):
         self._config_checked = True
         if problems:
             self.log.error(self._config_error)
+        else:
+            self.log.info("daemon's instrument %r (fingerprint %s) agrees with NICOS", sc.instrument,
+                          cfg.fingerprint(sc))
         return self._config_error
 
     def _tas_senses(self) -> Dict[str, int]:
