@@ -238,6 +238,16 @@ def test_re_zeroing_refuses_until_confirmed(axes, client):
     assert h.dev("stt").read(0) == pytest.approx(-60)
 
 
+def test_a_reading_that_jumps_without_motion_refuses_until_confirmed(axes, client):
+    maw(h.dev("stt"), -100)
+    h.dev("stt_mot")._setROParam("curvalue", -60.0)  # the controller re-zeroed outside NICOS: reads -60
+    with pytest.raises(LimitError, match="was at rest at -100 and NICOS did not move it"):
+        maw(h.dev("stt"), -70)
+    h.dev("tasguard").confirmzero("stt")
+    maw(h.dev("stt"), -70)
+    assert physical()["stt"] == -70
+
+
 def test_is_allowed_has_no_side_effects(axes):
     guard = h.dev("tasguard")
     for _ in range(20):

@@ -70,6 +70,7 @@ class Grant:
         self.target = float(target)
         self.approval = approval
         self.stopped = False
+        self.seen_busy = False  # it has moved: at rest again, the move is over wherever it is
         self.t = time.monotonic()
 
 

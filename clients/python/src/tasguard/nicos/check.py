@@ -29,6 +29,10 @@ from . import axes as ax
 from .approve import SAME_DEG, Approval, Grant, Memo
 from .commands import current_command
 
+#: A reading that changes by more than this (or 10 precisions) while NICOS did not move the axis
+#: is a jump (deg).
+JUMP_DEG = 0.05
+
 
 class Checks:
     """Mixed into :class:`~tasguard.nicos.guard.TasGuard`."""
@@ -39,6 +43,7 @@ class Checks:
         self._halts: Dict[str, str] = {}
         self._memo = Memo(ttl_s=1.0)
         self._rtts = []
+        self._rest: Dict[str, float] = {}  # axis -> physical position when last seen at rest
 
     # --- the command ------------------------------------------------------------------------
     def _goals(self, extra=()) -> Tuple[Optional[object], Dict[str, Tuple[str, float, float]]]:
@@ -89,9 +94,11 @@ class Checks:
             states = [d.status()[0] for d in chain]
             busy = status.BUSY in states
             grant = self._grants.get(axis)
-            if grant is not None and not busy and (grant.stopped or status.ERROR in states or
+            if grant is not None and busy:
+                grant.seen_busy = True
+            if grant is not None and not busy and (grant.stopped or grant.seen_busy or status.ERROR in states or
                                                    abs(start[axis] - grant.target) <= self.tolerance(axis)):
-                self._grants.pop(axis, None)  # arrived, stopped or failed: it will not start by itself
+                self._grants.pop(axis, None)  # arrived, ended, stopped or failed: it will not start by itself
                 grant = None
             if busy:
                 tgt = getattr(top, "target", None)
@@ -99,7 +106,25 @@ class Checks:
                     (grant.target if grant else start[axis])
             elif grant is not None:
                 moving[axis] = grant.target
+            self._watch_rest(axis, start[axis], busy or grant is not None)
         return start, moving
+
+    def _watch_rest(self, axis: str, now: float, moving: bool) -> None:
+        """An axis that NICOS did not move but whose reading jumped (re-zeroed outside NICOS, a
+        controller reset, moved by hand) refuses its moves until ``confirmzero``."""
+        rest = self._rest.get(axis)
+        if moving:
+            self._rest.pop(axis, None)
+            return
+        self._rest[axis] = now
+        if rest is not None and abs(now - rest) > max(JUMP_DEG, 10 * self.tolerance(axis)) and \
+                axis not in self._rezeroed:
+            top = self._chains[axis][0]
+            self._rezeroed[axis] = (f"{top} ({axis}) reads {now:g} deg physical, but was at rest at {rest:g} and "
+                                    f"NICOS did not move it (re-zeroed, reset or moved outside NICOS?): the guard "
+                                    f"would check the wrong pose; confirm the reading is the real angle with "
+                                    f"{self}.confirmzero({str(top)!r})")
+            self.log.warning(self._rezeroed[axis])
 
     def tolerance(self, axis: str) -> float:
         return max(1e-3, float(getattr(self._chains[axis][0], "precision", 0) or 0))
@@ -182,6 +207,7 @@ class Checks:
                     self._grants.pop(axis, None)
                 raise
             if axis is not None:
+                self._settle(axis)
                 self._watch_if_moving(self._grants.get(axis))
             return result
         finally:
@@ -244,7 +270,28 @@ class Checks:
 
     def _grant(self, axis: str, target: float, approval: Approval) -> None:
         self._grants[axis] = Grant(target, approval)
+        self._rest.pop(axis, None)  # NICOS moves it now
         self._halts.pop(axis, None)
+
+    def _settle(self, axis: str) -> None:
+        """A start that is over at once (an instant motor): its grant ends, its rest begins."""
+        grant, chain = self._grants.get(axis), self._chains.get(axis)
+        if grant is None or chain is None:
+            return
+        if any(d.status()[0] == status.BUSY for d in chain):
+            grant.seen_busy = True
+            return
+        now = self.to_physical(axis, 0, chain[0].read(0))
+        if grant.seen_busy or abs(now - grant.target) <= self.tolerance(axis):
+            self._grants.pop(axis, None)
+            self._rest[axis] = now
+
+    def completed(self, dev: Any) -> None:
+        """A wait on ``dev`` saw its move completed: the axis is at rest now (unless its motor has
+        not started yet: a late start keeps its grant)."""
+        found = self.locate(dev)
+        if found is not None:
+            self._settle(found[0])
 
     def _watch_if_moving(self, grant: Optional[Grant]) -> None:
         """After a start: the approved command gets its watcher once one of its started (or

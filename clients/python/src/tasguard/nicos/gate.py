@@ -138,7 +138,10 @@ def _checked_completion(dev: Any, orig: Any):
             why = guard.take_halt(dev)
             if why:
                 raise CollisionStop(dev, why)
-        return orig()
+        done = orig()
+        if done and guard is not None:
+            guard.completed(dev)
+        return done
     return isCompleted
 
 

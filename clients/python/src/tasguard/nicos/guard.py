@@ -237,6 +237,9 @@ class TasGuard(Checks, IsController, Moveable):
                 except ax.AxisError as err:
                     return f"collision guard {self}: every move of its axes is refused: {err}"
             for axis, chain in chains.items():
+                old = self._chains.get(axis)
+                if old is None or len(old) != len(chain) or any(x is not y for x, y in zip(old, chain)):
+                    self._rest.pop(axis, None)  # another device is this axis now: its reading is its own
                 for d in chain:
                     gate.patch(d)
                     if self._name not in d._controllers:  # NICOS asks the guard in isAllowed, early; a new
@@ -335,6 +338,7 @@ class TasGuard(Checks, IsController, Moveable):
         before = self.to_physical(axis, 0, top.read(0))
         result = orig(pos)
         after = self.to_physical(axis, 0, top.read(0))
+        self._rest.pop(axis, None)  # reported here, not again as a jump
         if abs(after - before) > self.tolerance(axis):
             self._rezeroed[axis] = (f"{top} ({axis}) was re-zeroed ({dev}.setPosition: it read {before:g} deg "
                                     f"physical, now {after:g}): the guard would check the wrong pose; confirm the "
@@ -348,6 +352,7 @@ class TasGuard(Checks, IsController, Moveable):
         found = self.locate(device)
         if found is None:
             raise ConfigurationError(self, f"{device} is not one of the guard's axes")
+        self._rest.pop(found[0], None)
         if self._rezeroed.pop(found[0], None):
             self.log.info("%s: new zero confirmed, moves allowed again", device)
 
