@@ -367,3 +367,23 @@ def _late_motor():
 
 
 LateMotor = _late_motor()
+
+
+def _flaky_motor():
+    from nicos.core import CommunicationError
+    from nicos.devices.generic import VirtualMotor
+
+    class FlakyMotor(VirtualMotor):
+        """A real NICOS VirtualMotor whose controller is off line while ``FlakyMotor.offline`` is
+        true: its creation fails, as a motor's does when its controller cannot be reached."""
+        offline = False
+
+        def doInit(self, mode):
+            if FlakyMotor.offline:
+                raise CommunicationError(self, "controller not reachable")
+            VirtualMotor.doInit(self, mode)
+
+    return FlakyMotor
+
+
+FlakyMotor = _flaky_motor()

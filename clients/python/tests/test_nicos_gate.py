@@ -168,6 +168,32 @@ devices = dict(
         h.unload()
 
 
+def test_an_axis_whose_controller_comes_on_line_later_is_guarded(setups, client):
+    """stt's motor fails to create at start-up (so do stt and the guard, which attach it); the
+    controller comes back and CreateDevice('stt') creates it: guarded before it can start."""
+    text = open(f"{setups}/axes.py").read()
+    h.write_setup(setups, "flaky", text.replace("    stt_mot = device('nicos.devices.generic.VirtualMotor'",
+                                                "    stt_mot = device('nicos_harness.FlakyMotor'"))
+    h.FlakyMotor.offline = True
+    try:
+        s = h.load(setups, "flaky")
+        assert "stt" not in s.devices and "tasguard" not in s.devices
+        with pytest.raises(NicosError, match="collision guard"):
+            maw(h.dev("mtt"), 89)  # the other axes refuse while the guard is missing
+        h.FlakyMotor.offline = False
+        CreateDevice("stt")
+        for attempt in (lambda: maw(h.dev("stt"), -175), lambda: maw("stt_mot", -175)):
+            with pytest.raises(LimitError, match="collision guard refuses"):
+                attempt()
+        assert physical()["stt"] == -90
+        maw(h.dev("stt"), -100)
+        assert physical()["stt"] == -100
+        assert_no_collision(client)
+    finally:
+        h.FlakyMotor.offline = False
+        h.unload()
+
+
 def test_a_re_created_axis_is_guarded_and_read(axes, client):
     old = h.dev("stt")
     RemoveDevice("stt")
