@@ -140,8 +140,41 @@ pub fn read_params(path: &Path) -> Result<(InstrumentParams, Option<String>), Co
         })?;
         Ok((p, None))
     } else {
-        Ok((parse_instrument_toml(&text, &file)?, Some(text)))
+        let mut params = parse_instrument_toml(&text, &file)?;
+        read_meshes(&mut params, path, &text)?;
+        Ok((params, Some(text)))
     }
+}
+
+/// Reads every `mesh.file` of the bodies and obstacles, relative to the instrument file at
+/// `path`, into the mesh's vertices and triangles (in metres, by its `unit`).
+fn read_meshes(p: &mut InstrumentParams, path: &Path, text: &str) -> Result<(), ConfigError> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    for (list, bodies) in [("bodies", &mut p.bodies), ("obstacles", &mut p.obstacles)] {
+        for (k, b) in bodies.iter_mut().enumerate() {
+            let Some(m) = b.mesh.as_mut() else { continue };
+            let Some(f) = m.file.clone() else { continue };
+            let at = FieldPath::of(list).index(k).key("mesh");
+            let fail = |key: &'static str, message: String| ConfigError {
+                file: path.display().to_string(),
+                line: line_of_key(text, &at.clone().key(key)),
+                key: Some(at.clone().key(key).to_string()),
+                message,
+            };
+            if !m.vertices_m.is_empty() || !m.triangles.is_empty() {
+                return Err(fail(
+                    "file",
+                    "give a mesh file or vertices_m and triangles, not both".into(),
+                ));
+            }
+            let full = dir.join(&f);
+            let data = crate::import::mesh::read_mesh_file(&full, m.unit)
+                .map_err(|e| fail("file", format!("{}: {e}", full.display())))?;
+            m.vertices_m = crate::model::mesh::Shared::new(data.vertices_m);
+            m.triangles = crate::model::mesh::Shared::new(data.triangles);
+        }
+    }
+    Ok(())
 }
 
 /// Loads and validates an instrument: the given file, or the embedded default.

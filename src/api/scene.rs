@@ -42,6 +42,8 @@ fn world_shape(b: &Body, f: &Planar) -> pb::scene_body::Shape {
         O::Cylinder(c) => S::Cylinder(c),
         O::Sphere(s) => S::Sphere(s),
         O::Capsule(c) => S::Capsule(c),
+        O::Mesh(m) => S::Mesh(m),
+        O::Hull(h) => S::Hull(h),
     }
 }
 
@@ -240,6 +242,33 @@ mod tests {
                     let [a, c] = [s.a_m, s.b_m].map(|v| pose * Vector::new(v[0], v[1], v[2]));
                     assert!(close(w.a, a) && close(w.b, c));
                     assert_eq!(w.radius_m, s.radius_m);
+                }
+                (S::Mesh(w), Shape::Mesh(s)) => {
+                    // Its placement is the body's pose: vertex 1 lands where parry puts it.
+                    assert!(close(w.offset, pose.translation));
+                    let v = s.vertices_m[1];
+                    let world = pose * Vector::new(v[0], v[1], v[2]);
+                    let (sn, cs) = w.yaw_deg.to_radians().sin_cos();
+                    let o = w.offset.unwrap();
+                    let placed = Vector::new(
+                        o.x_m + cs * v[0] - sn * v[1],
+                        o.y_m + sn * v[0] + cs * v[1],
+                        o.z_m + v[2],
+                    );
+                    assert!((placed - world).length() < 1e-12);
+                    assert_eq!(w.vertices_m.len(), 3 * s.vertices_m.len());
+                }
+                (S::Hull(w), Shape::Hull(s)) => {
+                    let v = s.points_m[2];
+                    let world = f.to_iso() * Vector::new(v[0], v[1], v[2]);
+                    assert!(close(
+                        Some(pb::Vec3 {
+                            x_m: w.points_m[6],
+                            y_m: w.points_m[7],
+                            z_m: w.points_m[8]
+                        }),
+                        world
+                    ));
                 }
                 (w, s) => panic!("{s:?} drawn as {w:?}"),
             }

@@ -308,7 +308,7 @@ fn place(b: &Body, frame: &Iso) -> Placed {
     let upright = b.upright.map(|u| u.place(frame));
     let aabb = match upright {
         Some(u) => upright_aabb(&u),
-        None => b.shape.as_shape().compute_aabb(&iso),
+        None => b.shape.aabb(&iso),
     };
     let aabb = if b.padding_m > 0.0 {
         aabb.loosened(b.padding_m)

@@ -15,15 +15,61 @@ pub fn witness_point(
 ) -> Option<[f64; 3]> {
     let (pa, pb) = (inst.body_pose(a, frames), inst.body_pose(b, frames));
     let (sa, sb) = (&inst.bodies[a].shape, &inst.bodies[b].shape);
-    let mut c = parry3d::query::details::contact_support_map_support_map(
-        &pa.inv_mul(&pb),
-        sa.as_support_map(),
-        sb.as_support_map(),
-        100.0,
-    )?;
+    let mut c = match (sa.as_support_map(), sb.as_support_map()) {
+        (Some(x), Some(y)) => {
+            parry3d::query::details::contact_support_map_support_map(&pa.inv_mul(&pb), x, y, 100.0)?
+        }
+        // A mesh: the closest points of its nearest piece (GJK-free, parry's own query).
+        _ => return mesh_witness(&pa, sa, &pb, sb),
+    };
     c.transform_by_mut(&pa, &pb);
     let m = (c.point1 + c.point2) * 0.5;
     Some([m.x, m.y, m.z])
+}
+
+/// The midpoint of the closest points when one body is a mesh: parry's `closest_points`
+/// between each part (a convex piece or the triangles of a solid piece) and the other body.
+fn mesh_witness(
+    pa: &Iso,
+    sa: &crate::model::BodyShape,
+    pb: &Iso,
+    sb: &crate::model::BodyShape,
+) -> Option<[f64; 3]> {
+    use crate::model::solid::Piece;
+    use crate::model::BodyShape;
+    use parry3d::query::ClosestPoints;
+    use parry3d::shape::Shape as ParryShape;
+    fn parts(s: &BodyShape) -> Vec<&dyn ParryShape> {
+        match s {
+            BodyShape::Mesh(m) => m
+                .pieces
+                .iter()
+                .map(|p| -> &dyn ParryShape {
+                    match p {
+                        Piece::Convex(h) => h,
+                        Piece::Solid(s) => &s.mesh,
+                    }
+                })
+                .collect(),
+            other => other.as_shape().into_iter().collect(),
+        }
+    }
+    let mut best: Option<(f64, [f64; 3])> = None;
+    for x in parts(sa) {
+        for y in parts(sb) {
+            let (p, q) = match parry3d::query::closest_points(pa, x, pb, y, 100.0) {
+                Ok(ClosestPoints::WithinMargin(p, q)) => (p, q),
+                Ok(ClosestPoints::Intersecting) => (pa.translation, pb.translation),
+                _ => continue,
+            };
+            let d = (p - q).length();
+            let m = (p + q) * 0.5;
+            if best.is_none_or(|b| d < b.0) {
+                best = Some((d, [m.x, m.y, m.z]));
+            }
+        }
+    }
+    best.map(|b| b.1)
 }
 
 #[cfg(test)]

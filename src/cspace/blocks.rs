@@ -58,7 +58,10 @@ impl Prism {
                 foot: Footprint::Circle { r: c.radius },
                 hz: c.half_height,
             }),
-            BodyShape::Ball(_) | BodyShape::Capsule(_) => None,
+            BodyShape::Ball(_)
+            | BodyShape::Capsule(_)
+            | BodyShape::Hull(_)
+            | BodyShape::Mesh(_) => None,
         }
     }
 
@@ -209,7 +212,7 @@ mod tests {
         let (pa, pb) = (frame * a.local, b.local);
         let ours = prism_signed_distance(&Prism::of(a).unwrap(), &pa, &Prism::of(b).unwrap(), &pb)
             .unwrap();
-        let (sa, sb) = (a.shape.as_shape(), b.shape.as_shape());
+        let (sa, sb) = (a.shape.as_shape().unwrap(), b.shape.as_shape().unwrap());
         // GJK, not parry's dispatcher: its cuboid–cuboid distance (SAT axis + double
         // projection) can overestimate, see `parry_cuboid_distance_overestimates`.
         let pos12 = pa.inv_mul(&pb);
@@ -341,7 +344,7 @@ mod tests {
                     parry3d::math::Rotation::from_rotation_z(theta),
                 );
                 let (pa, pb) = (frame * x.local, y.local);
-                let (sa, sb) = (x.shape.as_shape(), y.shape.as_shape());
+                let (sa, sb) = (x.shape.as_shape().unwrap(), y.shape.as_shape().unwrap());
                 let dispatched = parry3d::query::distance(&pa, sa, &pb, sb).unwrap().distance;
                 let ours =
                     prism_signed_distance(&Prism::of(x).unwrap(), &pa, &Prism::of(y).unwrap(), &pb)
@@ -370,7 +373,7 @@ mod tests {
         let v = -2.0 + 40.0 * 0.07; // 0.8000000000000003
         let a = boxed([0.0, 0.0, 1.0], [2.0, 0.6, 2.0], 0.0);
         let b = boxed([v, v, 1.0], [0.4, 1.0, 2.0], 50.0);
-        let (sa, sb) = (a.shape.as_shape(), b.shape.as_shape());
+        let (sa, sb) = (a.shape.as_shape().unwrap(), b.shape.as_shape().unwrap());
         let dispatched = parry3d::query::distance(&a.local, sa, &b.local, sb)
             .unwrap()
             .distance;

@@ -561,14 +561,14 @@ impl<'a> Ctx<'a> {
         for &(_, need, p) in deep.iter().take(MAX_DEPTH_QUERIES) {
             let pair = &inst.pairs[p as usize];
             let (a, b) = (&inst.bodies[pair.a], &inst.bodies[pair.b]);
+            // Meshes have no depth (their distance is 0 when overlapping).
+            let (Some(sa), Some(sb)) = (a.shape.as_shape(), b.shape.as_shape()) else {
+                continue;
+            };
             w.counts.depth += 1;
-            if let Ok(Some(c)) = parry3d::query::contact(
-                &s.poses[pair.a],
-                a.shape.as_shape(),
-                &s.poses[pair.b],
-                b.shape.as_shape(),
-                0.0,
-            ) {
+            if let Ok(Some(c)) =
+                parry3d::query::contact(&s.poses[pair.a], sa, &s.poses[pair.b], sb, 0.0)
+            {
                 // EPA's depth is that of a polytope inside the Minkowski difference (SAT and
                 // the ball cases are exact): a lower bound of the true depth.
                 if c.dist.is_finite() && -c.dist >= need {

@@ -24,6 +24,7 @@
 mod arith;
 mod contacts;
 mod expr;
+pub mod mesh;
 mod taspaths;
 #[cfg(test)]
 mod tests;

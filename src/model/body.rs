@@ -2,12 +2,15 @@
 
 use std::fmt;
 use std::str::FromStr;
+use std::sync::Arc;
 
+use parry3d::bounding_volume::Aabb;
 use parry3d::math::{Pose as Iso, Vector};
 use parry3d::shape::{Ball, Capsule, Cuboid, Cylinder, Shape as ParryShape, SupportMap};
 
 use super::axis::{Axis, Table};
 use super::params::BodyParams;
+use super::solid::{self, Convex, Hull, MeshSolid, Part as SolidPart};
 use super::upright::Upright;
 use super::{FieldPath, ModelError, Shape};
 
@@ -123,44 +126,117 @@ pub enum BodyShape {
     Cylinder(Cylinder),
     Ball(Ball),
     Capsule(Capsule),
+    /// A convex hull of given points.
+    Hull(Arc<Hull>),
+    /// A closed mesh: convex pieces and non-convex solids ([`super::solid`]).
+    Mesh(Arc<MeshSolid>),
 }
 
-/// Distance between two placed shapes, metres (0 when they touch or overlap).
+/// Distance between two placed shapes, metres (0 when they touch or overlap, or when one is
+/// inside a closed mesh).
 ///
-/// Every pair goes through GJK on the support maps (exact to round-off for these convex
-/// shapes), except ball–ball which is closed-form. parry 0.31's dedicated cuboid–cuboid
+/// Every convex pair goes through GJK on the support maps (exact to round-off for these
+/// convex shapes), except ball–ball which is closed-form; meshes piece by piece
+/// ([`solid::part_distance`]). parry 0.31's dedicated cuboid–cuboid
 /// distance is NOT used: it transforms the second closest point twice and overestimates the
 /// distance of rotated boxes (0.224 m reported for a true 0.095 m gap; see
 /// `cuboid_distance_regression` in the tests), which would break conservative advancement.
 pub fn shape_distance(pos1: &Iso, s1: &BodyShape, pos2: &Iso, s2: &BodyShape) -> f64 {
-    if let (BodyShape::Ball(a), BodyShape::Ball(b)) = (s1, s2) {
-        let d = (pos1.translation - pos2.translation).length() - a.radius - b.radius;
-        return d.max(0.0);
+    match (s1, s2) {
+        (BodyShape::Ball(a), BodyShape::Ball(b)) => {
+            let d = (pos1.translation - pos2.translation).length() - a.radius - b.radius;
+            d.max(0.0)
+        }
+        (BodyShape::Mesh(a), BodyShape::Mesh(b)) => {
+            let mut best = f64::INFINITY;
+            for x in &a.pieces {
+                for y in &b.pieces {
+                    best = best.min(solid::part_distance(
+                        pos1,
+                        SolidPart::of_piece(x),
+                        pos2,
+                        SolidPart::of_piece(y),
+                    ));
+                    if best <= 0.0 {
+                        return 0.0;
+                    }
+                }
+            }
+            best
+        }
+        (BodyShape::Mesh(m), c) | (c, BodyShape::Mesh(m)) => {
+            let (pm, pc) = if matches!(s1, BodyShape::Mesh(_)) {
+                (pos1, pos2)
+            } else {
+                (pos2, pos1)
+            };
+            let c = SolidPart::Convex(c.convex().expect("only meshes are not convex"));
+            let mut best = f64::INFINITY;
+            for x in &m.pieces {
+                best = best.min(solid::part_distance(pm, SolidPart::of_piece(x), pc, c));
+                if best <= 0.0 {
+                    return 0.0;
+                }
+            }
+            best
+        }
+        (a, b) => {
+            let (a, b) = (a.convex(), b.convex());
+            let (a, b) = (a.expect("convex"), b.expect("convex"));
+            parry3d::query::details::distance_support_map_support_map(
+                &pos1.inv_mul(pos2),
+                a.support,
+                b.support,
+            )
+        }
     }
-    let pos12 = pos1.inv_mul(pos2);
-    parry3d::query::details::distance_support_map_support_map(
-        &pos12,
-        s1.as_support_map(),
-        s2.as_support_map(),
-    )
 }
 
 impl BodyShape {
-    pub fn as_support_map(&self) -> &dyn SupportMap {
-        match self {
-            BodyShape::Cuboid(s) => s,
-            BodyShape::Cylinder(s) => s,
-            BodyShape::Ball(s) => s,
-            BodyShape::Capsule(s) => s,
-        }
+    /// The support map and parry shape of a convex body (every shape but a mesh).
+    pub fn convex(&self) -> Option<Convex<'_>> {
+        Some(match self {
+            BodyShape::Cuboid(s) => Convex {
+                support: s,
+                shape: s,
+            },
+            BodyShape::Cylinder(s) => Convex {
+                support: s,
+                shape: s,
+            },
+            BodyShape::Ball(s) => Convex {
+                support: s,
+                shape: s,
+            },
+            BodyShape::Capsule(s) => Convex {
+                support: s,
+                shape: s,
+            },
+            BodyShape::Hull(h) => Convex {
+                support: &h.poly,
+                shape: &h.poly,
+            },
+            BodyShape::Mesh(_) => return None,
+        })
     }
 
-    pub fn as_shape(&self) -> &dyn ParryShape {
+    /// The support map of a convex body (`None` for a mesh).
+    pub fn as_support_map(&self) -> Option<&dyn SupportMap> {
+        self.convex().map(|c| c.support)
+    }
+
+    /// The parry shape of a convex body (`None` for a mesh).
+    pub fn as_shape(&self) -> Option<&dyn ParryShape> {
+        self.convex().map(|c| c.shape)
+    }
+
+    /// An axis-aligned box holding the shape at `iso` (exact for the primitives; a mesh's or
+    /// hull's own box, turned, for the others).
+    pub fn aabb(&self, iso: &Iso) -> Aabb {
         match self {
-            BodyShape::Cuboid(s) => s,
-            BodyShape::Cylinder(s) => s,
-            BodyShape::Ball(s) => s,
-            BodyShape::Capsule(s) => s,
+            BodyShape::Mesh(m) => m.local_aabb.transform_by(iso),
+            BodyShape::Hull(h) => h.local_aabb.transform_by(iso),
+            s => s.as_shape().expect("convex").compute_aabb(iso),
         }
     }
 }
@@ -185,7 +261,7 @@ pub struct Body {
     pub upright: Option<Upright>,
 }
 
-fn finite3(v: [f64; 3], path: FieldPath) -> Result<Vector, ModelError> {
+pub(super) fn finite3(v: [f64; 3], path: FieldPath) -> Result<Vector, ModelError> {
     if v.iter().all(|x| x.is_finite()) {
         Ok(Vector::new(v[0], v[1], v[2]))
     } else {
@@ -209,7 +285,11 @@ fn positive(x: f64, path: FieldPath, what: &str) -> Result<f64, ModelError> {
 
 /// A shape's parry3d form, its pose in the frame and its closed form (every shape but the
 /// capsule), with its values checked; `at` is the shape's key path (`obstacles[2].box`).
-fn placed(shape: &Shape, at: &FieldPath) -> Result<(BodyShape, Iso, Option<Upright>), ModelError> {
+fn placed(
+    shape: &Shape,
+    is_obstacle: bool,
+    at: &FieldPath,
+) -> Result<(BodyShape, Iso, Option<Upright>), ModelError> {
     let key = |k: &'static str| at.clone().key(k);
     Ok(match shape {
         Shape::Box(b) => {
@@ -288,6 +368,14 @@ fn placed(shape: &Shape, at: &FieldPath) -> Result<(BodyShape, Iso, Option<Uprig
                 None,
             )
         }
+        Shape::Hull(h) => {
+            let hull = super::meshes::hull(h, is_obstacle, at)?;
+            (BodyShape::Hull(Arc::new(hull)), Iso::IDENTITY, None)
+        }
+        Shape::Mesh(m) => {
+            let (solid, local) = super::meshes::mesh(m, is_obstacle, at)?;
+            (BodyShape::Mesh(Arc::new(solid)), local, None)
+        }
     })
 }
 
@@ -334,8 +422,9 @@ impl Body {
             ));
         }
         let geometry = p.shape(path)?;
-        let (shape, local, upright) = placed(&geometry, &path.clone().key(geometry.key()))?;
-        let aabb = shape.as_shape().compute_aabb(&local);
+        let (shape, local, upright) =
+            placed(&geometry, is_obstacle, &path.clone().key(geometry.key()))?;
+        let aabb = shape.aabb(&local);
         let mut reach: f64 = 0.0;
         for x in [aabb.mins.x, aabb.maxs.x] {
             for y in [aabb.mins.y, aabb.maxs.y] {

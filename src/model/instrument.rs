@@ -266,6 +266,7 @@ impl Instrument {
                 bodies.push(body);
             }
         }
+        super::meshes::check_obstacle_total(&params.obstacles)?;
 
         let mut allowed = HashSet::new();
         for (i, pair) in params.allowed_contacts.iter().enumerate() {

@@ -6,8 +6,11 @@ mod body;
 pub mod field;
 mod instrument;
 pub mod limits;
+pub mod mesh;
+mod meshes;
 pub mod params;
 mod shape;
+pub mod solid;
 pub mod upright;
 
 pub use axis::{Axis, PartialPose, Pose, Table};

@@ -150,6 +150,12 @@ pub struct BodyParams {
     pub sphere: Option<SphereParams>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub capsule: Option<CapsuleParams>,
+    /// A closed triangle mesh (file or inline; [`super::mesh::MeshParams`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh: Option<super::mesh::MeshParams>,
+    /// The convex hull of given points.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hull: Option<super::mesh::HullParams>,
 }
 
 impl BodyParams {
@@ -164,6 +170,8 @@ impl BodyParams {
             cylinder: None,
             sphere: None,
             capsule: None,
+            mesh: None,
+            hull: None,
         }
     }
 }

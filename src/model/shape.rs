@@ -1,9 +1,10 @@
 //! A body's shape as one value. The instrument file (and the obstacle store, which keeps the
-//! file's format) gives a body's shape as one of four optional keys of [`BodyParams`]
-//! (`box`, `cylinder`, `sphere`, `capsule`); [`BodyParams::shape`] is the one place that
-//! checks exactly one is given and turns it into a [`Shape`]. The body builder, the obstacle
+//! file's format) gives a body's shape as one of six optional keys of [`BodyParams`]
+//! (`box`, `cylinder`, `sphere`, `capsule`, `mesh`, `hull`); [`BodyParams::shape`] is the one
+//! place that checks exactly one is given and turns it into a [`Shape`]. The body builder, the obstacle
 //! ops and the api match on the enum, exhaustively.
 
+use super::mesh::{HullParams, MeshParams, Shared};
 use super::params::{BodyParams, BoxParams, CapsuleParams, CylinderParams, SphereParams};
 use super::{FieldPath, ModelError};
 use crate::math::Planar;
@@ -15,22 +16,30 @@ pub enum Shape {
     Cylinder(CylinderParams),
     Sphere(SphereParams),
     Capsule(CapsuleParams),
+    /// A closed triangle mesh placed by its offset and yaw.
+    Mesh(MeshParams),
+    /// The convex hull of points.
+    Hull(HullParams),
 }
 
 impl Shape {
-    /// Its key in a file and in field paths: `box`, `cylinder`, `sphere` or `capsule`.
+    /// Its key in a file and in field paths: `box`, `cylinder`, `sphere`, `capsule`, `mesh`
+    /// or `hull`.
     pub fn key(&self) -> &'static str {
         match self {
             Shape::Box(_) => "box",
             Shape::Cylinder(_) => "cylinder",
             Shape::Sphere(_) => "sphere",
             Shape::Capsule(_) => "capsule",
+            Shape::Mesh(_) => "mesh",
+            Shape::Hull(_) => "hull",
         }
     }
 
     /// The shape after a rigid motion that turns about +z by `turn_deg` degrees: every
     /// defining point (metres) mapped by `point`, a box's yaw turned with it. (A vertical
-    /// cylinder and a sphere are symmetric about z; a capsule is its two end points.)
+    /// cylinder and a sphere are symmetric about z; a capsule is its two end points; a mesh
+    /// is placed by its offset and yaw, its vertices are not touched; a hull is its points.)
     pub fn moved(&self, turn_deg: f64, point: impl Fn([f64; 3]) -> [f64; 3]) -> Shape {
         match self {
             Shape::Box(b) => Shape::Box(BoxParams {
@@ -50,6 +59,14 @@ impl Shape {
                 a_m: point(c.a_m),
                 b_m: point(c.b_m),
                 radius_m: c.radius_m,
+            }),
+            Shape::Mesh(m) => Shape::Mesh(MeshParams {
+                offset_m: point(m.offset_m),
+                yaw_deg: m.yaw_deg + turn_deg,
+                ..m.clone()
+            }),
+            Shape::Hull(h) => Shape::Hull(HullParams {
+                points_m: Shared::new(h.points_m.iter().map(|p| point(*p)).collect()),
             }),
         }
     }
@@ -77,18 +94,21 @@ impl BodyParams {
         b
     }
 
-    /// Gives the body this shape (its key set, the other three cleared).
+    /// Gives the body this shape (its key set, the other five cleared).
     pub fn set_shape(&mut self, shape: Shape) {
         (self.cuboid, self.cylinder, self.sphere, self.capsule) = (None, None, None, None);
+        (self.mesh, self.hull) = (None, None);
         match shape {
             Shape::Box(b) => self.cuboid = Some(b),
             Shape::Cylinder(c) => self.cylinder = Some(c),
             Shape::Sphere(s) => self.sphere = Some(s),
             Shape::Capsule(c) => self.capsule = Some(c),
+            Shape::Mesh(m) => self.mesh = Some(m),
+            Shape::Hull(h) => self.hull = Some(h),
         }
     }
 
-    /// The body's shape, if exactly one of the four keys is given; otherwise an error at
+    /// The body's shape, if exactly one of the six keys is given; otherwise an error at
     /// `path` (the body's entry, e.g. `obstacles[2]`). Its values are checked where the body
     /// is built ([`crate::model::Body::from_params`]).
     pub fn shape(&self, path: &FieldPath) -> Result<Shape, ModelError> {
@@ -97,13 +117,15 @@ impl BodyParams {
             self.cylinder.clone().map(Shape::Cylinder),
             self.sphere.clone().map(Shape::Sphere),
             self.capsule.clone().map(Shape::Capsule),
+            self.mesh.clone().map(Shape::Mesh),
+            self.hull.clone().map(Shape::Hull),
         ];
         let mut given = given.into_iter().flatten();
         match (given.next(), given.next()) {
             (Some(shape), None) => Ok(shape),
             _ => Err(ModelError::new(
                 path.clone(),
-                "needs exactly one shape: box, cylinder, sphere or capsule",
+                "needs exactly one shape: box, cylinder, sphere, capsule, mesh or hull",
             )),
         }
     }
@@ -112,7 +134,7 @@ impl BodyParams {
 #[cfg(test)]
 impl Shape {
     /// One shape of each kind, for tests.
-    pub(crate) fn examples() -> [Shape; 4] {
+    pub(crate) fn examples() -> [Shape; 6] {
         [
             Shape::Box(BoxParams {
                 center_m: [1.0, 2.0, 0.5],
@@ -132,6 +154,19 @@ impl Shape {
                 a_m: [0.0, 0.0, 0.25],
                 b_m: [1.0, 0.0, 0.25],
                 radius_m: 0.1,
+            }),
+            Shape::Mesh(MeshParams {
+                offset_m: [2.0, -1.0, 0.0],
+                yaw_deg: 15.0,
+                ..MeshParams::prism(0.3, 0.8, 6)
+            }),
+            Shape::Hull(HullParams {
+                points_m: Shared::new(vec![
+                    [0.0, 3.0, 0.0],
+                    [0.5, 3.0, 0.0],
+                    [0.0, 3.5, 0.0],
+                    [0.0, 3.0, 0.5],
+                ]),
             }),
         ]
     }
@@ -153,6 +188,8 @@ mod tests {
                 b.cylinder.is_some(),
                 b.sphere.is_some(),
                 b.capsule.is_some(),
+                b.mesh.is_some(),
+                b.hull.is_some(),
             ];
             assert_eq!(keys.iter().filter(|k| **k).count(), 1, "{s:?}");
             assert_eq!(b.shape(&FieldPath::of("b")), Ok(s.clone()));
@@ -169,7 +206,7 @@ mod tests {
         let e = none.shape(&at).unwrap_err();
         assert_eq!(e.path, "obstacles[2]");
         assert!(e.message.contains("exactly one shape"), "{}", e.message);
-        let [cube, _, ball, _] = Shape::examples();
+        let [cube, _, ball, ..] = Shape::examples();
         let mut two = BodyParams::with_shape("two", cube);
         if let Shape::Sphere(s) = ball {
             two.sphere = Some(s);
@@ -182,7 +219,7 @@ mod tests {
     #[test]
     fn moved_shapes_keep_their_sizes() {
         let d = [0.5, -1.0, 0.25];
-        let [cube, cyl, ball, cap] = Shape::examples().map(|s| s.translated(d));
+        let [cube, cyl, ball, cap, mesh, hull] = Shape::examples().map(|s| s.translated(d));
         assert_eq!(
             cube,
             Shape::Box(BoxParams {
@@ -200,6 +237,17 @@ mod tests {
         assert_eq!((s.center_m, s.radius_m), ([0.5, -3.0, 0.75], 0.25));
         let Shape::Capsule(c) = cap else { panic!() };
         assert_eq!((c.a_m, c.b_m), ([0.5, -1.0, 0.5], [1.5, -1.0, 0.5]));
+        let Shape::Mesh(m) = mesh else { panic!() };
+        let Shape::Mesh(m0) = &Shape::examples()[4] else {
+            panic!()
+        };
+        assert_eq!((m.offset_m, m.yaw_deg), ([2.5, -2.0, 0.25], 15.0));
+        assert_eq!(
+            (&m.vertices_m, &m.triangles),
+            (&m0.vertices_m, &m0.triangles)
+        );
+        let Shape::Hull(h) = hull else { panic!() };
+        assert_eq!(h.points_m[3], [0.5, 2.0, 0.75]);
         let turned = Shape::examples()[0].moved(90.0, |p| [-p[1], p[0], p[2]]);
         let Shape::Box(b) = turned else { panic!() };
         assert_eq!((b.center_m, b.yaw_deg), ([-2.0, 1.0, 0.5], 120.0));

@@ -192,11 +192,59 @@ pub fn cspace_picture_svg(map: &PlannerMap, pic: &Picture) -> Result<String, Str
     Ok(out)
 }
 
-/// A body's floor outline (m), its colour, and whether it is an obstacle.
-type Outline = (Vec<(f64, f64)>, RGBColor, bool);
+/// A body's floor outlines (m), its colour, and whether it is an obstacle.
+type Outline = (Vec<Vec<(f64, f64)>>, RGBColor, bool);
+
+/// Floor outlines of a shape in world coordinates, metres: one for every shape but a mesh,
+/// which is drawn as it is, by the shadows of its upward-facing triangles (together they
+/// cover the mesh's shadow exactly).
+fn footprints(shape: &Shape) -> Vec<Vec<(f64, f64)>> {
+    match shape {
+        Shape::Mesh(m) => m
+            .triangles
+            .iter()
+            .filter_map(|t| {
+                let [a, b, c] = t.map(|k| m.placed_vertex(k as usize));
+                let up = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+                (up > 0.0).then(|| vec![(a[0], a[1]), (b[0], b[1]), (c[0], c[1]), (a[0], a[1])])
+            })
+            .collect(),
+        Shape::Hull(h) => vec![hull_2d(h.points_m.iter().map(|p| (p[0], p[1])).collect())],
+        s => vec![footprint(s)],
+    }
+}
+
+/// The convex hull of points in the plane (monotone chain), closed.
+fn hull_2d(mut p: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    p.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    let turn = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
+        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+    };
+    let mut h: Vec<(f64, f64)> = Vec::new();
+    for pass in 0..2 {
+        let start = h.len();
+        let it: Box<dyn Iterator<Item = &(f64, f64)>> = if pass == 0 {
+            Box::new(p.iter())
+        } else {
+            Box::new(p.iter().rev())
+        };
+        for &q in it {
+            while h.len() >= start + 2 && turn(h[h.len() - 2], h[h.len() - 1], q) <= 0.0 {
+                h.pop();
+            }
+            h.push(q);
+        }
+        h.pop();
+    }
+    if let Some(&f) = h.first() {
+        h.push(f);
+    }
+    h
+}
 
 /// Floor outline of a shape in world coordinates, metres: a box's rectangle, a cylinder's or
-/// sphere's circle, a capsule's segment widened by its radius (a stadium).
+/// sphere's circle, a capsule's segment widened by its radius (a stadium); a mesh's or hull's
+/// is the hull of its shadow (see [`footprints`] for how they are drawn).
 fn footprint(shape: &Shape) -> Vec<(f64, f64)> {
     use std::f64::consts::{PI, TAU};
     // `n + 1` points on the circle (x, y, r) from angle `from`, turning by `turn`.
@@ -233,6 +281,15 @@ fn footprint(shape: &Shape) -> Vec<(f64, f64)> {
             pts.push(pts[0]);
             pts
         }
+        Shape::Mesh(m) => hull_2d(
+            (0..m.vertices_m.len())
+                .map(|k| {
+                    let v = m.placed_vertex(k);
+                    (v[0], v[1])
+                })
+                .collect(),
+        ),
+        Shape::Hull(h) => hull_2d(h.points_m.iter().map(|p| (p[0], p[1])).collect()),
     }
 }
 
@@ -252,7 +309,7 @@ pub fn top_view_svg(checker: &StateChecker, q: &Pose, size: (u32, u32)) -> Resul
         .bodies
         .iter()
         .map(|b| {
-            let outline = footprint(&b.geometry.placed(&frames[b.frame.index()]));
+            let outline = footprints(&b.geometry.placed(&frames[b.frame.index()]));
             let colour = if touching.contains(b.name.as_str()) {
                 COLLISION
             } else if b.is_obstacle {
@@ -268,7 +325,7 @@ pub fn top_view_svg(checker: &StateChecker, q: &Pose, size: (u32, u32)) -> Resul
         (f64::NEG_INFINITY, f64::NEG_INFINITY),
     );
     for (pts, _, _) in &shapes {
-        for p in pts {
+        for p in pts.iter().flatten() {
             lo = (lo.0.min(p.0), lo.1.min(p.1));
             hi = (hi.0.max(p.0), hi.1.max(p.1));
         }
@@ -311,20 +368,26 @@ pub fn top_view_svg(checker: &StateChecker, q: &Pose, size: (u32, u32)) -> Resul
             .y_desc("y (m)")
             .draw()
             .map_err(|e| e.to_string())?;
-        for (pts, colour, obstacle) in shapes {
+        for (outlines, colour, obstacle) in shapes {
             let alpha = if obstacle { 0.5 } else { 0.35 };
-            chart
-                .draw_series(std::iter::once(Polygon::new(
-                    pts.clone(),
-                    colour.mix(alpha).filled(),
-                )))
-                .map_err(|e| e.to_string())?;
-            chart
-                .draw_series(std::iter::once(PathElement::new(
-                    pts,
-                    colour.stroke_width(1),
-                )))
-                .map_err(|e| e.to_string())?;
+            // A mesh's triangles are filled without edges, one shade, so it reads as one body.
+            let edges = outlines.len() == 1;
+            for pts in outlines {
+                chart
+                    .draw_series(std::iter::once(Polygon::new(
+                        pts.clone(),
+                        colour.mix(alpha).filled(),
+                    )))
+                    .map_err(|e| e.to_string())?;
+                if edges {
+                    chart
+                        .draw_series(std::iter::once(PathElement::new(
+                            pts,
+                            colour.stroke_width(1),
+                        )))
+                        .map_err(|e| e.to_string())?;
+                }
+            }
         }
         root.present().map_err(|e| e.to_string())?;
     }

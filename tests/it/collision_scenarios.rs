@@ -172,8 +172,8 @@ proptest! {
         for p in &inst.pairs {
             let (a, b) = (&inst.bodies[p.a], &inst.bodies[p.b]);
             let hit = parry3d::query::intersection_test(
-                &inst.body_pose(p.a, &frames), a.shape.as_shape(),
-                &inst.body_pose(p.b, &frames), b.shape.as_shape()).unwrap().intersecting;
+                &inst.body_pose(p.a, &frames), a.shape.as_shape().unwrap(),
+                &inst.body_pose(p.b, &frames), b.shape.as_shape().unwrap()).unwrap().intersecting;
             let padded_hit = inst.pair_distance(p, &frames) <= 0.0;
             prop_assert!(!hit || padded_hit, "intersecting pair not seen as touching");
             any |= padded_hit;

@@ -20,6 +20,8 @@ mod engine;
 mod evaluate;
 mod fuzz;
 mod logs_e2e;
+mod mesh;
+mod mesh_files;
 mod monitor_e2e;
 mod monitor_property;
 mod monitor_scenarios;

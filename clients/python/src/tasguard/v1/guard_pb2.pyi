@@ -389,21 +389,43 @@ class Capsule(_message.Message):
     radius_m: float
     def __init__(self, a: _Optional[_Union[Vec3, _Mapping]] = ..., b: _Optional[_Union[Vec3, _Mapping]] = ..., radius_m: _Optional[float] = ...) -> None: ...
 
+class Mesh(_message.Message):
+    __slots__ = ("vertices_m", "triangles", "offset", "yaw_deg")
+    VERTICES_M_FIELD_NUMBER: _ClassVar[int]
+    TRIANGLES_FIELD_NUMBER: _ClassVar[int]
+    OFFSET_FIELD_NUMBER: _ClassVar[int]
+    YAW_DEG_FIELD_NUMBER: _ClassVar[int]
+    vertices_m: _containers.RepeatedScalarFieldContainer[float]
+    triangles: _containers.RepeatedScalarFieldContainer[int]
+    offset: Vec3
+    yaw_deg: float
+    def __init__(self, vertices_m: _Optional[_Iterable[float]] = ..., triangles: _Optional[_Iterable[int]] = ..., offset: _Optional[_Union[Vec3, _Mapping]] = ..., yaw_deg: _Optional[float] = ...) -> None: ...
+
+class Hull(_message.Message):
+    __slots__ = ("points_m",)
+    POINTS_M_FIELD_NUMBER: _ClassVar[int]
+    points_m: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, points_m: _Optional[_Iterable[float]] = ...) -> None: ...
+
 class Obstacle(_message.Message):
-    __slots__ = ("name", "padding_m", "box", "cylinder", "sphere", "capsule")
+    __slots__ = ("name", "padding_m", "box", "cylinder", "sphere", "capsule", "mesh", "hull")
     NAME_FIELD_NUMBER: _ClassVar[int]
     PADDING_M_FIELD_NUMBER: _ClassVar[int]
     BOX_FIELD_NUMBER: _ClassVar[int]
     CYLINDER_FIELD_NUMBER: _ClassVar[int]
     SPHERE_FIELD_NUMBER: _ClassVar[int]
     CAPSULE_FIELD_NUMBER: _ClassVar[int]
+    MESH_FIELD_NUMBER: _ClassVar[int]
+    HULL_FIELD_NUMBER: _ClassVar[int]
     name: str
     padding_m: float
     box: Box
     cylinder: Cylinder
     sphere: Sphere
     capsule: Capsule
-    def __init__(self, name: _Optional[str] = ..., padding_m: _Optional[float] = ..., box: _Optional[_Union[Box, _Mapping]] = ..., cylinder: _Optional[_Union[Cylinder, _Mapping]] = ..., sphere: _Optional[_Union[Sphere, _Mapping]] = ..., capsule: _Optional[_Union[Capsule, _Mapping]] = ...) -> None: ...
+    mesh: Mesh
+    hull: Hull
+    def __init__(self, name: _Optional[str] = ..., padding_m: _Optional[float] = ..., box: _Optional[_Union[Box, _Mapping]] = ..., cylinder: _Optional[_Union[Cylinder, _Mapping]] = ..., sphere: _Optional[_Union[Sphere, _Mapping]] = ..., capsule: _Optional[_Union[Capsule, _Mapping]] = ..., mesh: _Optional[_Union[Mesh, _Mapping]] = ..., hull: _Optional[_Union[Hull, _Mapping]] = ...) -> None: ...
 
 class GetObstaclesRequest(_message.Message):
     __slots__ = ()
@@ -656,7 +678,7 @@ class Placement(_message.Message):
     def __init__(self, origin: _Optional[_Union[Vec3, _Mapping]] = ..., yaw_deg: _Optional[float] = ...) -> None: ...
 
 class SceneBody(_message.Message):
-    __slots__ = ("name", "frame", "obstacle", "padding_m", "box", "cylinder", "sphere", "capsule", "frame_placement", "unchecked_with", "in_contact")
+    __slots__ = ("name", "frame", "obstacle", "padding_m", "box", "cylinder", "sphere", "capsule", "mesh", "hull", "frame_placement", "unchecked_with", "in_contact")
     NAME_FIELD_NUMBER: _ClassVar[int]
     FRAME_FIELD_NUMBER: _ClassVar[int]
     OBSTACLE_FIELD_NUMBER: _ClassVar[int]
@@ -665,6 +687,8 @@ class SceneBody(_message.Message):
     CYLINDER_FIELD_NUMBER: _ClassVar[int]
     SPHERE_FIELD_NUMBER: _ClassVar[int]
     CAPSULE_FIELD_NUMBER: _ClassVar[int]
+    MESH_FIELD_NUMBER: _ClassVar[int]
+    HULL_FIELD_NUMBER: _ClassVar[int]
     FRAME_PLACEMENT_FIELD_NUMBER: _ClassVar[int]
     UNCHECKED_WITH_FIELD_NUMBER: _ClassVar[int]
     IN_CONTACT_FIELD_NUMBER: _ClassVar[int]
@@ -676,10 +700,12 @@ class SceneBody(_message.Message):
     cylinder: Cylinder
     sphere: Sphere
     capsule: Capsule
+    mesh: Mesh
+    hull: Hull
     frame_placement: Placement
     unchecked_with: _containers.RepeatedScalarFieldContainer[str]
     in_contact: bool
-    def __init__(self, name: _Optional[str] = ..., frame: _Optional[str] = ..., obstacle: _Optional[bool] = ..., padding_m: _Optional[float] = ..., box: _Optional[_Union[Box, _Mapping]] = ..., cylinder: _Optional[_Union[Cylinder, _Mapping]] = ..., sphere: _Optional[_Union[Sphere, _Mapping]] = ..., capsule: _Optional[_Union[Capsule, _Mapping]] = ..., frame_placement: _Optional[_Union[Placement, _Mapping]] = ..., unchecked_with: _Optional[_Iterable[str]] = ..., in_contact: _Optional[bool] = ...) -> None: ...
+    def __init__(self, name: _Optional[str] = ..., frame: _Optional[str] = ..., obstacle: _Optional[bool] = ..., padding_m: _Optional[float] = ..., box: _Optional[_Union[Box, _Mapping]] = ..., cylinder: _Optional[_Union[Cylinder, _Mapping]] = ..., sphere: _Optional[_Union[Sphere, _Mapping]] = ..., capsule: _Optional[_Union[Capsule, _Mapping]] = ..., mesh: _Optional[_Union[Mesh, _Mapping]] = ..., hull: _Optional[_Union[Hull, _Mapping]] = ..., frame_placement: _Optional[_Union[Placement, _Mapping]] = ..., unchecked_with: _Optional[_Iterable[str]] = ..., in_contact: _Optional[bool] = ...) -> None: ...
 
 class AxisInfo(_message.Message):
     __slots__ = ("axis", "motor", "lower_deg", "upper_deg", "speed_deg_per_s", "accel_deg_per_s2", "sense", "wrap", "value_deg")
