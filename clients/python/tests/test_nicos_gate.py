@@ -80,6 +80,33 @@ def test_scan_whose_later_device_is_refused_does_not_start_the_first_alone(axes,
     assert_no_collision(client)
 
 
+def test_scan_whose_device_fails_to_start_does_not_start_the_next_alone(setups, client, tmp_path):
+    """stt's start raises a MoveError after the guard approved the pair (a disabled motor; NICOS
+    goes on after it in a scan): mtt is checked again, alone, and refused."""
+    from nicos.commands.scan import scan
+    from nicos.core import status
+
+    h.write_setup(setups, "plain_exp", f"""
+includes = ['tasguard_demo']
+sysconfig = dict(experiment = 'Exp', datasinks = [])
+devices = dict(
+    Sample = device('nicos.devices.sample.Sample'),
+    Exp = device('nicos.devices.experiment.Experiment', dataroot = {str(tmp_path)!r}, sample = 'Sample',
+                 sendmail = False, serviceexp = 'service', elog = False),
+)
+""")
+    h.load(setups, "plain_exp")
+    try:
+        stt, mtt = h.dev("stt"), h.dev("mtt")
+        maw(stt, -130)
+        stt._setROParam("curstatus", (status.DISABLED, "switched off"))
+        scan([stt, mtt], [-60, 20], [0, 0], 1)
+        assert (stt.curvalue, mtt.curvalue) == (-130, 90)
+        assert_no_collision(client, {n: h.dev(n).curvalue for n in h.AXIS_DEVICES})
+    finally:
+        h.unload()
+
+
 def test_the_motor_below_the_axis_is_guarded(axes, client):
     stt, mot = h.dev("stt"), h.dev("stt_mot")
     before = physical()

@@ -34,12 +34,13 @@ class Approval:
         self.started: Set[str] = set()
         self.watch: Optional[Tuple[Dict[str, float], Dict[str, float]]] = None  # (start, targets) to watch
         self.watching = False
+        self.void = False  # a start of it failed: it covers nothing more
 
     def covers(self, frame: Any, goals: Dict[str, float], axis: str, start: Dict[str, float],
                moving: Dict[str, float], tolerance: Dict[str, float]) -> bool:
         """May ``axis`` start under this approval, the command's remaining ``goals`` being as given
         and the axes at ``start`` with ``moving`` in motion?"""
-        if frame is None or frame is not self.frame or self.thread != threading.get_ident():
+        if self.void or frame is None or frame is not self.frame or self.thread != threading.get_ident():
             return False
         if axis in self.started or axis not in goals:
             return False

@@ -204,7 +204,9 @@ class Checks:
                 result = orig(target)
             except BaseException:
                 if axis is not None:
-                    self._grants.pop(axis, None)
+                    grant = self._grants.pop(axis, None)
+                    if grant is not None and grant.approval is not None:
+                        grant.approval.void = True  # it did not start: the rest of its command asks again
                 raise
             if axis is not None:
                 self._settle(axis)
