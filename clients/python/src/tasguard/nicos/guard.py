@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import statistics
 import threading
+import time
 from contextlib import contextmanager
 from typing import Any, Dict, Iterable, List, Optional, Tuple
 
@@ -257,7 +258,9 @@ class TasGuard(Checks, IsController, Moveable):
         if self._config_checked:
             return self._config_error
         try:
+            t0 = time.monotonic()
             sc = cfg.scene(self._checker.client, self.rpctimeout)
+            self._rtts = (self._rtts + [time.monotonic() - t0])[-20:]  # the link's first measured round trip
         except Exception as err:
             return f"collision guard {self}: cannot compare the configuration with the daemon's instrument, so " \
                    f"every move is refused: {type(err).__name__}: {err}; moves stay refused until the tasguard " \
@@ -394,7 +397,6 @@ class TasGuard(Checks, IsController, Moveable):
     def check_command(self) -> Tuple[bool, str]:
         """The command being executed (see :meth:`command`), checked as one drive command (no
         side effects)."""
-        import time
         why = self._unusable()
         if why:
             return False, why
