@@ -342,7 +342,7 @@ def test_a_misconfigured_guard_refuses_with_the_reason(tmp_path, daemon, client,
     ("stt_mot", "speed = 5.0", "moves at 5 deg/s, the daemon models 1 deg/s"),
     ("mtt_mot", "abslimits = (-10, 180)", "abslimits are [-10, 180] deg physical, wider than the daemon's [0, 180]"),
 ])
-def test_nicos_unlike_the_daemons_instrument_refuses(tmp_path, daemon, motor, param, why):
+def test_nicos_unlike_the_daemons_instrument_refuses(tmp_path, daemon, client, motor, param, why):
     setups = h.axis_setup(str(tmp_path), daemon.target, watch=False)
     text = open(f"{setups}/axes.py").read()
     line = next(x for x in text.splitlines() if x.startswith(f"    {motor} = device("))
@@ -353,9 +353,11 @@ def test_nicos_unlike_the_daemons_instrument_refuses(tmp_path, daemon, motor, pa
     h.write_setup(setups, "axes", text)
     h.load(setups, "axes")
     try:
-        with pytest.raises(LimitError, match=re.escape(why)):
-            maw(h.dev("stt"), -60)
+        for target in (-175, -60):  # colliding and safe: both refused
+            with pytest.raises(LimitError, match=re.escape(why)):
+                maw(h.dev("stt"), target)
         assert physical()["stt"] == -90
+        assert_no_collision(client)
     finally:
         h.unload()
 
@@ -367,8 +369,12 @@ def test_tas_senses_unlike_the_daemons_refuse(tmp_path, daemon):
     h.write_setup(setups, "tasguard_tas", text)
     h.load(setups, "axes")
     try:
-        with pytest.raises(LimitError, match="the TAS drives a4 with scattering sense \\+1, the daemon's sense is -1"):
-            maw(h.dev("stt"), -60)
+        for target in (-175, -60):
+            with pytest.raises(LimitError, match="the TAS drives a4 with scattering sense \\+1, the daemon's sense is -1"):
+                maw(h.dev("stt"), target)
+        with pytest.raises(NicosError):
+            maw(h.dev("tas"), [1, 0, 0, 0])
+        assert physical() == h.POSE
     finally:
         h.unload()
 
