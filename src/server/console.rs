@@ -5,8 +5,9 @@
 //!   accepts it, with a content ETag (`If-None-Match` answers 304) and `Cache-Control:
 //!   no-cache`, so a new daemon serves its own page at once.
 //! - Same origin only: no CORS headers are ever sent (a cross-origin page cannot read an
-//!   answer, and its preflight fails), and any request whose `Origin` header names another
-//!   host than the one it was sent to is refused with 403 before it reaches a service.
+//!   answer, and its preflight fails); `Host` and `Origin` are checked against the daemon's
+//!   own names before any of this runs ([`super::door`]).
+//! - Unknown paths answer 404 (gRPC requests to an unknown method: UNIMPLEMENTED).
 //! - A content security policy keeps the page to its own origin (scripts, styles and
 //!   `connect-src`), and forbids framing.
 //! - The large unary reads the page makes (the map above all) are gzip-compressed over HTTP
@@ -140,45 +141,21 @@ fn serve(i: usize, h: &HeaderMap) -> Response {
     res
 }
 
-/// The authority (`host[:port]`) a request was sent to: HTTP/2 `:authority`, else `Host`.
-fn authority(req: &Request) -> Option<String> {
-    req.uri()
-        .authority()
-        .map(|a| a.as_str().to_string())
-        .or_else(|| {
-            req.headers()
-                .get(header::HOST)
-                .and_then(|h| h.to_str().ok())
-                .map(str::to_string)
-        })
-}
-
-/// True when an `Origin` header names the authority the request went to (any scheme: one
-/// port speaks either TLS or plain text, never both).
-pub fn same_origin(origin: &str, authority: &str) -> bool {
-    origin
-        .split_once("://")
-        .is_some_and(|(_, host)| host.eq_ignore_ascii_case(authority))
-}
-
-/// Refuses requests from other origins (403); requests without `Origin` (gRPC clients,
-/// curl, same-origin page loads) pass.
-async fn origin_guard(req: Request, next: Next) -> Response {
-    if let Some(origin) = req.headers().get(header::ORIGIN) {
-        let ok = match (origin.to_str(), authority(&req)) {
-            (Ok(o), Some(a)) => same_origin(o, &a),
-            _ => false,
-        };
-        if !ok {
-            tracing::warn!(origin = ?origin, path = %req.uri().path(), "cross-origin request refused");
-            return (
-                StatusCode::FORBIDDEN,
-                "cross-origin requests are refused: open the console from this daemon's own address\n",
-            )
-                .into_response();
-        }
+/// Paths no route serves: gRPC (`application/grpc*`) gets UNIMPLEMENTED from tonic's own
+/// fallback, as the gRPC protocol asks; anything else (`/favicon.ico`, `/.git/config`) 404.
+async fn not_found(req: Request, next: Next) -> Response {
+    let known = ASSETS.iter().any(|a| a.path == req.uri().path())
+        || req.uri().path().starts_with("/tasguard.v1.")
+        || req.uri().path().starts_with("/grpc.");
+    let grpc = req
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.starts_with("application/grpc"));
+    if known || grpc {
+        return next.run(req).await;
     }
-    next.run(req).await
+    (StatusCode::NOT_FOUND, "not found\n").into_response()
 }
 
 /// Unary reads whose gRPC-web answers are gzip-compressed (whole answers, so never a stream).
@@ -243,7 +220,7 @@ async fn compress_reads(req: Request, next: Next) -> Response {
     Response::from_parts(parts, Body::from(gz))
 }
 
-/// The gRPC routes plus the page, behind the same-origin guard.
+/// The gRPC routes plus the page (Host and Origin are checked before, by [`super::door`]).
 pub fn with_console(routes: tonic::service::Routes) -> tonic::service::Routes {
     // Compress the page now, off the async workers, rather than on the first request.
     std::thread::spawn(prepared);
@@ -256,7 +233,7 @@ pub fn with_console(routes: tonic::service::Routes) -> tonic::service::Routes {
     }
     router
         .layer(axum::middleware::from_fn(compress_reads))
-        .layer(axum::middleware::from_fn(origin_guard))
+        .layer(axum::middleware::from_fn(not_found))
         .into()
 }
 
@@ -275,18 +252,6 @@ pub fn url(listen: std::net::SocketAddr, tls: bool) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn origin_rules() {
-        assert!(same_origin("http://127.0.0.1:55001", "127.0.0.1:55001"));
-        assert!(same_origin(
-            "https://Guard.example:443",
-            "guard.example:443"
-        ));
-        assert!(!same_origin("http://evil.example", "127.0.0.1:55001"));
-        assert!(!same_origin("http://127.0.0.1:55002", "127.0.0.1:55001"));
-        assert!(!same_origin("null", "127.0.0.1:55001"));
-    }
 
     #[test]
     fn gzip_negotiation() {

@@ -2,7 +2,9 @@
 //! the layered [`settings`] and a shutdown future; in-flight calls finish before it returns.
 //! [`serve`] / [`serve_with`] serve a guard the caller opened.
 
+pub mod conns;
 pub mod console;
+pub mod door;
 pub mod incoming;
 pub mod log_summary;
 pub mod metrics;
@@ -89,8 +91,9 @@ pub async fn run(
     let opts = RunOptions {
         tls,
         metrics_listener,
-        max_connections: None,
         log_summary: Some(settings.log_summary),
+        limits: Some(settings.limits),
+        allowed_hosts: settings.allowed_hosts.clone(),
     };
     let result = serve_with(listener, guard.clone(), auth, opts, shutdown)
         .await
@@ -106,10 +109,12 @@ pub struct RunOptions {
     pub tls: Option<tonic::transport::Identity>,
     /// A bound listener for the Prometheus text endpoint (`GET /metrics`); `None` = off.
     pub metrics_listener: Option<TcpListener>,
-    /// Connections open at once; `None` = [`incoming::MAX_CONNECTIONS`].
-    pub max_connections: Option<usize>,
     /// Interval of the failed/shed summary line; `None` = [`log_summary::INTERVAL`].
     pub log_summary: Option<Duration>,
+    /// The connection limits and deadlines; `None` = [`conns::Limits::default`].
+    pub limits: Option<conns::Limits>,
+    /// Names beside the built-in ones that `Host` and `Origin` may carry ([`door`]).
+    pub allowed_hosts: Vec<String>,
 }
 
 /// Serves until `shutdown` completes; health is SERVING once the first road map is ready.
@@ -288,8 +293,15 @@ pub async fn serve_with(
                 .level(tracing::Level::DEBUG)
                 .latency_unit(tower_http::LatencyUnit::Micros),
         );
+    let local = listener.local_addr().map_err(|e| e.to_string())?;
+    let door = door::Door::new(local, opts.tls.is_some(), &opts.allowed_hosts)?;
+    // At most max_connections open (the table makes room); TCP_NODELAY on each.
+    let incoming = incoming::Capped::new(listener, opts.limits.unwrap_or_default());
+    // Outermost the connection tracking, then the door (Host, Origin) before anything runs.
     let layers = tower::ServiceBuilder::new()
+        .layer(incoming::TrackLayer(incoming.table()))
         .layer(trace)
+        .layer(door::DoorLayer(Arc::new(door)))
         .layer(MetricsLayer(metrics))
         .layer(crate::api::admission::AdmissionLayer(gates))
         .into_inner();
@@ -317,14 +329,7 @@ pub async fn serve_with(
         .initial_connection_window_size(CONNECTION_WINDOW)
         .layer(layers)
         .add_routes(routes)
-        .serve_with_incoming_shutdown(
-            // At most max_connections open; TCP_NODELAY on each.
-            incoming::Capped::new(
-                listener,
-                opts.max_connections.unwrap_or(incoming::MAX_CONNECTIONS),
-            ),
-            shutdown,
-        );
+        .serve_with_incoming_shutdown(incoming, shutdown);
     let result = tokio::select! {
         r = serve => r.map_err(|e| e.to_string()),
         () = grace => {

@@ -8,6 +8,9 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
+use super::conns::Limits;
+use std::time::Duration;
+
 use crate::api::auth::Auth;
 use crate::engine::GuardSettings;
 use crate::instrument_file::{
@@ -75,6 +78,11 @@ pub struct ServeSettings {
     pub max_obstacles: usize,
     /// Interval of the log's summary line of failed and shed calls (1 s … 1 day).
     pub log_summary: std::time::Duration,
+    /// Names a browser may reach the daemon by, beside the built-in ones
+    /// ([`super::door`]).
+    pub allowed_hosts: Vec<String>,
+    /// Connection limits and deadlines ([`super::conns`]).
+    pub limits: Limits,
 }
 
 impl Default for ServeSettings {
@@ -92,6 +100,8 @@ impl Default for ServeSettings {
             metrics_listen: None,
             max_obstacles: crate::engine::DEFAULT_MAX_OBSTACLES,
             log_summary: crate::server::log_summary::INTERVAL,
+            allowed_hosts: Vec::new(),
+            limits: Limits::default(),
         }
     }
 }
@@ -113,6 +123,11 @@ pub struct ServeFile {
     pub metrics_listen: Option<String>,
     pub max_obstacles: Option<usize>,
     pub log_summary_s: Option<u64>,
+    pub allowed_hosts: Option<Vec<String>>,
+    pub max_connections: Option<usize>,
+    pub max_connections_per_peer: Option<usize>,
+    pub first_request_timeout_s: Option<f64>,
+    pub idle_timeout_s: Option<f64>,
 }
 
 /// Command-line overrides.
@@ -147,6 +162,7 @@ pub fn layer(
 ) -> Result<ServeSettings, String> {
     let mut s = ServeSettings::default();
     if let Some((name, f)) = file {
+        s.limits = file_limits(name, &f, s.limits)?;
         if let Some(l) = f.listen {
             s.listen = addr(&l, &format!("{name}: key 'listen'"))?;
         }
@@ -167,6 +183,7 @@ pub fn layer(
         if let Some(l) = f.metrics_listen {
             s.metrics_listen = Some(addr(&l, &format!("{name}: key 'metrics_listen'"))?);
         }
+        s.allowed_hosts = f.allowed_hosts.unwrap_or(s.allowed_hosts);
     }
     if let Some(l) = env("TASGUARD_LISTEN") {
         s.listen = addr(&l, "TASGUARD_LISTEN")?;
@@ -219,6 +236,44 @@ pub fn layer(
         ));
     }
     Ok(s)
+}
+
+/// The connection keys of the daemon file over `base`; each must be positive (timeouts at
+/// most a day), and the per-peer share at most the cap.
+fn file_limits(name: &str, f: &ServeFile, base: Limits) -> Result<Limits, String> {
+    let count = |key: &str, v: Option<usize>, d: usize| match v {
+        Some(0) => Err(format!("{name}: key '{key}' must be at least 1")),
+        Some(n) => Ok(n),
+        None => Ok(d),
+    };
+    let secs = |key: &str, v: Option<f64>, d: Duration| match v {
+        Some(x) if x.is_finite() && x > 0.0 && x <= 86_400.0 => Ok(Duration::from_secs_f64(x)),
+        Some(x) => Err(format!(
+            "{name}: key '{key}' must be a number of seconds in (0, 86400], got {x}"
+        )),
+        None => Ok(d),
+    };
+    let l = Limits {
+        max_connections: count("max_connections", f.max_connections, base.max_connections)?,
+        per_peer: count(
+            "max_connections_per_peer",
+            f.max_connections_per_peer,
+            base.per_peer,
+        )?,
+        first_request: secs(
+            "first_request_timeout_s",
+            f.first_request_timeout_s,
+            base.first_request,
+        )?,
+        idle: secs("idle_timeout_s", f.idle_timeout_s, base.idle)?,
+    };
+    if l.per_peer > l.max_connections {
+        return Err(format!(
+            "{name}: key 'max_connections_per_peer' ({}) is above max_connections ({})",
+            l.per_peer, l.max_connections
+        ));
+    }
+    Ok(l)
 }
 
 /// The token from `token_file`, else `TASGUARD_TOKEN`. Never logged. An empty (or white-space

@@ -378,8 +378,9 @@ fn an_empty_token_file_refuses_to_start() {
 }
 
 /// At most `max_connections` connections are open at once (each idle HTTP/2 connection holds
-/// about 16 KiB): one more is closed at once (end of stream or reset, not a hang), the open
-/// ones keep working, and the slot of a closed connection is reused.
+/// about 16 KiB). At the cap a newcomer takes the slot of an idle connection; when every
+/// connection holds an open request (here a `WatchEvents` stream) the newcomer is closed at
+/// once (end of stream or reset, not a hang), and the busy ones keep working.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn connections_beyond_the_cap_are_closed_at_once() {
     use tokio::io::{AsyncReadExt, AsyncWriteExt};
@@ -390,7 +391,10 @@ async fn connections_beyond_the_cap_are_closed_at_once() {
     let addr = listener.local_addr().unwrap();
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
     let opts = tasguard::server::RunOptions {
-        max_connections: Some(2),
+        limits: Some(tasguard::server::conns::Limits {
+            max_connections: 2,
+            ..Default::default()
+        }),
         ..Default::default()
     };
     let server = tokio::spawn(tasguard::server::serve_with(
@@ -405,19 +409,31 @@ async fn connections_beyond_the_cap_are_closed_at_once() {
     let status = |mut c: GuardServiceClient<Channel>| async move {
         c.get_status(pb::GetStatusRequest {}).await.map(|_| c)
     };
+    let watch = |mut c: GuardServiceClient<Channel>| async move {
+        let mut s = c
+            .watch_events(pb::WatchEventsRequest {})
+            .await
+            .unwrap()
+            .into_inner();
+        s.message().await.unwrap().expect("first event");
+        (c, s)
+    };
     let a = GuardServiceClient::connect(url.clone()).await.unwrap();
     let b = GuardServiceClient::connect(url.clone()).await.unwrap();
-    let a = status(a).await.expect("first connection served");
-    let b = status(b).await.expect("second connection served");
+    let (a, _wa) = watch(status(a).await.expect("first connection served")).await;
+    let (b, wb) = watch(status(b).await.expect("second connection served")).await;
 
+    let preface = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n";
     let mut c = tokio::net::TcpStream::connect(addr).await.unwrap();
-    let _ = c.write_all(b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n").await;
+    let _ = c.write_all(preface).await;
     let mut buf = [0u8; 64];
     let read = tokio::time::timeout(Duration::from_secs(10), c.read(&mut buf))
         .await
         .expect("the third connection is closed, not left hanging");
     assert!(matches!(read, Ok(0) | Err(_)), "{read:?}");
 
+    // b's stream ends: b is idle, and the next newcomer takes its slot.
+    drop(wb);
     drop(b);
     let mut again = None;
     for _ in 0..100 {
@@ -430,7 +446,9 @@ async fn connections_beyond_the_cap_are_closed_at_once() {
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
     assert!(again.is_some(), "a freed slot is reused");
-    status(a).await.expect("the first connection still works");
+    status(a)
+        .await
+        .expect("the busy first connection still works");
     let _ = stop.send(());
     let _ = server.await;
 }

@@ -16,6 +16,7 @@ mod console_e2e;
 mod console_wire;
 mod crash;
 mod cspace_grid;
+mod door;
 mod engine;
 mod evaluate;
 mod fuzz;
