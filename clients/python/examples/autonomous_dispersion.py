@@ -2,21 +2,27 @@
 
 The agent maps a simulated spin wave (Gaussian line shape, Poisson counts) over an (h, 0, 0)
 against energy window on the daemon's instrument (the default one: fixed kf = 1.4 1/A). Three
-cases with the same seed:
+cases with the same seed (dispersion_sim.py says what each does):
 
-- guarded: gpCAM with tasguard.integrations.gpcam (travel time as gpCAM's cost, unreachable
-  candidates never proposed), each point driven along the guard's planned path;
-- unguarded: gpCAM with neither, driving straight; the proposals whose straight move would have
-  collided, or that have no angles within limits, are counted;
-- grid: a plain serpentine constant-Q grid scan of about as many points, along planned paths.
+- guarded: gpCAM with tasguard.integrations.gpcam (the guard's costed travel time as gpCAM's
+  cost, unreachable candidates never proposed), each point driven as costed;
+- unguarded: gpCAM with no cost and no guard, driving straight;
+- naive_cost: gpCAM with the straight-line axis-time cost of the Front. Mater. 2022 benchmark
+  (max over axes |delta angle| / speed) and no guard, driving straight;
+- grid: a plain serpentine constant-Q grid scan of about as many points, driven as costed.
 
-The clock advances by travel (the daemon's travel time at the motor speeds) + counting time.
-Each case stops after ``--steps`` points or when the next point would pass ``--budget-s``.
+Without the guard, each proposal the control system refuses (no angles, outside limits) is
+charged ``--refusal-charge-s`` and each straight move that collides twice the time to the
+contact plus ``--collision-charge-s`` (the time a real instrument loses); the point is dropped.
+The clock advances by travel (the daemon's travel time at the motor speeds) + counting time +
+those charges. Each case stops after ``--steps`` points or when the next point would pass
+``--budget-s``.
 
     python examples/autonomous_dispersion.py --target 127.0.0.1:50051 --seed 1 --steps 40 --json \
         --png dispersion.png
 
-prints one JSON object {"guarded": {...}, "unguarded": {...}, "grid": {...}, "settings": {...}}.
+prints one JSON object {"guarded": {...}, "unguarded": {...}, "naive_cost": {...}, "grid": {...},
+"settings": {...}}.
 Needs ``pip install "tasguard[gpcam]"`` (gpCAM 8.x, numpy >= 2.1) and matplotlib for ``--png``.
 """
 from __future__ import annotations
@@ -32,10 +38,13 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import tasguard  # noqa: E402
+from tasguard.integrations.agent import costed_reachable  # noqa: E402
 from tasguard.integrations.gpcam import HkleSpace  # noqa: E402
 
-from dispersion_sim import (Settings, SpinWave, reconstruction_error, run_grid, run_guarded,  # noqa: E402
-                            run_unguarded)
+from dispersion_models import SpinWave  # noqa: E402
+from dispersion_sim import Settings, error_at, run_agent, run_grid  # noqa: E402
+
+CASES = {"guarded": ("guard", True), "unguarded": ("none", False), "naive_cost": ("straight", False)}
 
 # The window: h along (h, 0, 0) in r.l.u., E in meV. On the default instrument the shielding
 # blocks on the floor make its low-h, low-E corner unreachable (the analyser would stand in
@@ -49,13 +58,14 @@ def settings_from(args, client) -> Settings:
     candidates = space.grid((args.grid_h, args.grid_e))
     return Settings(space=space, candidates=candidates, start_pose=dict(START_POSE),
                     counting_time_s=args.counting_time_s, budget_s=args.budget_s, steps=args.steps,
-                    train_every=args.train_every, train_iter=args.train_iter, model=SpinWave())
+                    train_every=args.train_every, train_iter=args.train_iter, model=SpinWave(),
+                    collision_charge_s=args.collision_charge_s, refusal_charge_s=args.refusal_charge_s)
 
 
 def reachable_candidates(client, settings: Settings):
     """One EvaluateTargets call from the start pose: which candidates the guard can reach."""
     evs = client.evaluate_targets(settings.start_pose, settings.space.hkles(settings.candidates), plan_paths=True)
-    mask = np.array([e.reachable for e in evs])
+    mask = np.array([costed_reachable(e) for e in evs])
     return mask
 
 
@@ -70,12 +80,16 @@ def main(argv=None) -> int:
     ap.add_argument("--grid-e", type=int, default=21, help="candidate grid points along E")
     ap.add_argument("--train-every", type=int, default=5, help="retrain the GP every N points")
     ap.add_argument("--train-iter", type=int, default=40, help="iterations of each local GP training")
-    ap.add_argument("--cases", default="guarded,unguarded,grid", help="comma-separated subset to run")
+    ap.add_argument("--collision-charge-s", type=float, default=600.0,
+                    help="recovery charged per collision without the guard, on top of twice the time to the contact (s)")
+    ap.add_argument("--refusal-charge-s", type=float, default=10.0,
+                    help="charged per target the control system refuses without the guard (s)")
+    ap.add_argument("--cases", default="guarded,unguarded,naive_cost,grid", help="comma-separated subset to run")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.add_argument("--png", help="write the picture here (needs matplotlib)")
     args = ap.parse_args(argv)
     cases = [c for c in args.cases.split(",") if c]
-    unknown = set(cases) - {"guarded", "unguarded", "grid"}
+    unknown = set(cases) - set(CASES) - {"grid"}
     if unknown:
         ap.error(f"--cases: unknown {sorted(unknown)}")
 
@@ -87,21 +101,21 @@ def main(argv=None) -> int:
         runs, seconds = {}, {}
         for name in cases:
             t0 = time.monotonic()
-            if name == "guarded":
-                run = run_guarded(client, settings, args.seed)
-            elif name == "unguarded":
-                run = run_unguarded(client, settings, args.seed)
+            if name in CASES:
+                cost, guarded = CASES[name]
+                run = run_agent(client, settings, args.seed, cost, guarded, name=name)
             else:
                 # About as many reachable points as the agents may measure.
                 run = run_grid(client, settings, int(round(args.steps / max(mask.mean(), 0.1))), args.seed)
-            run.reconstruction_error = reconstruction_error(run, settings, reachable, args.seed)
+            run.reconstruction_error = error_at(run, settings, reachable, args.seed)
             runs[name], seconds[name] = run, time.monotonic() - t0
         out = {name: dict(run.summary(), wall_time_s=round(seconds[name], 1)) for name, run in runs.items()}
         out["settings"] = {
             "seed": args.seed, "steps": args.steps, "budget_s": args.budget_s if np.isfinite(args.budget_s) else None,
             "counting_time_s": args.counting_time_s, "window": {"h": WINDOW[0], "energy_mev": WINDOW[1]},
             "candidates": int(len(settings.candidates)), "reachable_candidates": int(mask.sum()),
-            "error": "relative L2 error of the log-GP mean intensity on the reachable candidates",
+            "error": "intensity-weighted relative L2 error of the log-GP mean intensity on the reachable candidates",
+            "collision_charge_s": args.collision_charge_s, "refusal_charge_s": args.refusal_charge_s,
         }
         if args.png:
             from dispersion_plot import plot

@@ -1,9 +1,20 @@
-"""The simulated experiment behind autonomous_dispersion.py: a spin wave to measure, an
-instrument whose motion comes from the guard, and the three ways to measure it (gpCAM with the
-guard, gpCAM without it, a grid scan).
+"""The simulated experiment behind autonomous_dispersion.py and benches/agents.py: an instrument
+whose motion comes from the guard, gpCAM agents with and without it, and a grid scan.
 
-Units: h in reciprocal lattice units along (h, 0, 0), energy transfer E in meV, times in
-seconds, count rates in counts per second, angles in motor degrees.
+An agent is a cost (gpCAM's ``cost_function``: none, the straight-line axis time of the
+Front. Mater. 2022 benchmark, or the guard's costed travel time) with or without the guard:
+
+- with the guard, gpCAM asks over the candidates the guard can reach (one EvaluateTargets call
+  per ask) and each point is driven as costed (:func:`drive_as_costed`: the direct move when the
+  sweep check passes it, else the planned path, every segment checked again);
+- without it, gpCAM asks over every candidate and the instrument drives straight. What a real
+  instrument would lose is charged to the clock (``Settings.collision_charge_s``,
+  ``refusal_charge_s``): a straight move that hits something costs the time to the contact, the
+  same again to back out, and the recovery; a target the control system refuses (no angles, or
+  outside the software limits) costs the refusal. The pose stays where it was, and the point is
+  dropped from that agent's candidates.
+
+Units: h in r.l.u. along (h, 0, 0), E in meV, times in seconds, angles in motor degrees.
 """
 from __future__ import annotations
 
@@ -13,29 +24,13 @@ from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from tasguard.integrations.gpcam import GuardCost, HkleSpace, ask_reachable
+import tasguard
+from tasguard.integrations.agent import costed_reachable, drive_as_costed
+from tasguard.integrations.gpcam import GuardCost, HkleSpace, StraightLineCost, ask_reachable
 
+from dispersion_models import SpinWave, weighted_error
 
-@dataclass(frozen=True)
-class SpinWave:
-    """Ferromagnetic spin wave along (h, 0, 0): omega(h) = gap + 4 J sin^2(pi h), a Gaussian line
-    of width ``sigma_mev`` (standard deviation) on a flat background, in counts per second."""
-    gap_mev: float = 1.8
-    j_mev: float = 0.55
-    sigma_mev: float = 0.35
-    peak_per_s: float = 6.0
-    background_per_s: float = 0.3
-
-    def omega(self, h: np.ndarray) -> np.ndarray:
-        return self.gap_mev + 4.0 * self.j_mev * np.sin(np.pi * np.asarray(h)) ** 2
-
-    def rate(self, x: np.ndarray) -> np.ndarray:
-        x = np.asarray(x, dtype=float).reshape(-1, 2)
-        line = np.exp(-0.5 * ((x[:, 1] - self.omega(x[:, 0])) / self.sigma_mev) ** 2)
-        return self.background_per_s + self.peak_per_s * line
-
-    def counts(self, rng: np.random.Generator, x: np.ndarray, time_s: float) -> int:
-        return int(rng.poisson(self.rate(x)[0] * time_s))
+COSTS = ("none", "straight", "guard")
 
 
 @dataclass
@@ -50,54 +45,75 @@ class Settings:
     train_every: int = 5
     train_iter: int = 40
     model: SpinWave = field(default_factory=SpinWave)
+    collision_charge_s: float = 600.0  # recovery after a collision (plus twice the time to the contact)
+    refusal_charge_s: float = 10.0  # a target the control system refuses (no angles, outside limits)
+    obstacle: Optional[Dict[str, Any]] = None  # placed in the hall once the clock passes obstacle_at_s
+    obstacle_at_s: float = float("inf")
 
 
 @dataclass
 class Run:
-    """What one case did: the measured points in order, the moves, the refusals, the clock."""
+    """What one agent did: the measured points in order, the moves, the refusals, the clock."""
     name: str
     points: List[np.ndarray] = field(default_factory=list)
     counts: List[int] = field(default_factory=list)
+    times: List[float] = field(default_factory=list)  # experiment time when each point was counted
     paths: List[Tuple[Dict[str, float], ...]] = field(default_factory=list)  # waypoints per move (angles)
     refused: List[Tuple[np.ndarray, str]] = field(default_factory=list)
-    collisions: int = 0  # refused proposals whose straight move would have collided (unguarded)
+    collisions: int = 0  # straight moves that hit something (no guard)
     experiment_time_s: float = 0.0
     travel_time_s: float = 0.0
+    lost_time_s: float = 0.0  # charged for collisions and refusals (no guard)
+    obstacle_placed_s: Optional[float] = None
     reconstruction_error: float = float("nan")
     gp: Any = None
 
     def summary(self) -> Dict[str, Any]:
+        counting = len(self.points) and self.experiment_time_s - self.travel_time_s - self.lost_time_s
         return {"steps": len(self.points), "experiment_time_s": round(self.experiment_time_s, 1),
-                "travel_time_s": round(self.travel_time_s, 1),
-                "counting_time_s": round(self.experiment_time_s - self.travel_time_s, 1),
+                "travel_time_s": round(self.travel_time_s, 1), "counting_time_s": round(counting, 1),
+                "lost_time_s": round(self.lost_time_s, 1),
                 "reconstruction_error": round(self.reconstruction_error, 4),
                 "refused_proposals": len(self.refused), "would_collide": self.collisions,
                 "unreachable": len(self.refused) - self.collisions}
 
 
 class SimulatedTAS:
-    """The instrument: it moves only as the guard allows, taking the daemon's travel time at the
-    motor speeds (the same figure EvaluateTargets reports); the clock adds counting time."""
+    """The instrument: it moves taking the daemon's travel time at the motor speeds (the figure
+    ValidateMove and EvaluateTargets report); the clock adds counting time and what is lost."""
 
-    def __init__(self, client, pose: Dict[str, float], run: Run):
-        self.client, self.pose, self.run = client, dict(pose), run
+    def __init__(self, client, settings: Settings, run: Run):
+        self.client, self.settings, self.run = client, settings, run
+        self.pose = dict(settings.start_pose)
 
-    def drive(self, ev) -> Tuple[bool, str]:
-        """To an evaluated target as EvaluateTargets timed it: the direct move when it is safe
-        directly (re-checked now), else the planned path (verified by the daemon)."""
-        if ev.safe_directly:
-            v = self.drive_direct(ev.target_angles)
-            return v.safe, v.reason
-        plan = self.client.plan_path(self.pose, ev.target_angles)
-        if plan.found:
-            self._moved(plan.waypoints, plan.travel_time_s)
-        return plan.found, plan.reason
+    def drive_guarded(self, ev) -> Tuple[bool, str]:
+        """As the evaluation costed it, every segment checked again (drive_as_costed)."""
+        d = drive_as_costed(self.client, self.pose, ev, move=lambda a, b: None)
+        if d.segments_driven:
+            self._moved(d.waypoints, d.travel_time_s)
+        return d.ok, d.reason
 
-    def drive_direct(self, goal: Dict[str, float]):
-        verdict = self.client.validate_move(self.pose, goal)
-        if verdict.safe:
-            self._moved((dict(self.pose), dict(goal)), verdict.duration_s)
-        return verdict
+    def drive_straight(self, angles: Optional[Dict[str, float]], why: str = "") -> Tuple[bool, str]:
+        """Straight, without the guard; ValidateMove stands in for the hall (what would happen)."""
+        if angles is None:
+            self._lose(self.settings.refusal_charge_s)
+            return False, f"no angles: {why}"
+        try:
+            v = self.client.validate_move(self.pose, angles)
+        except tasguard.GuardError as err:  # outside the software limits: the control system refuses
+            self._lose(self.settings.refusal_charge_s)
+            return False, f"refused by the control system: {err}"
+        if v.safe:
+            self._moved((dict(self.pose), dict(angles)), v.duration_s)
+            return True, ""
+        hit = v.contact.time_s if v.contact is not None else 0.0
+        self.run.collisions += 1
+        self._lose(2.0 * hit + self.settings.collision_charge_s)
+        return False, f"the straight move collides: {v.reason}"
+
+    def _lose(self, seconds: float) -> None:
+        self.run.lost_time_s += seconds
+        self.run.experiment_time_s += seconds
 
     def _moved(self, waypoints, seconds: float) -> None:
         self.run.paths.append(tuple(dict(w) for w in waypoints))
@@ -105,19 +121,32 @@ class SimulatedTAS:
         self.run.experiment_time_s += seconds
         self.pose = dict(waypoints[-1])
 
-    def count(self, settings: Settings, rng: np.random.Generator, x: np.ndarray) -> None:
-        n = settings.model.counts(rng, x, settings.counting_time_s)
-        self.run.experiment_time_s += settings.counting_time_s
+    def count(self, rng: np.random.Generator, x: np.ndarray) -> None:
+        n = self.settings.model.counts(rng, x, self.settings.counting_time_s)
+        self.run.experiment_time_s += self.settings.counting_time_s
         self.run.points.append(np.array(x, dtype=float))
         self.run.counts.append(n)
+        self.run.times.append(self.run.experiment_time_s)
+
+    def place_obstacle(self) -> None:
+        """The obstacle arrives once the clock passes its time, when it does not stand on the
+        instrument (a crane waits for the arm to be clear)."""
+        s = self.settings
+        if s.obstacle is None or self.run.obstacle_placed_s is not None or self.run.experiment_time_s < s.obstacle_at_s:
+            return
+        dry = self.client.update_obstacles(add=[s.obstacle], validate_only=True, probe_poses=[self.pose])
+        if dry.newly_blocked:
+            return
+        self.client.update_obstacles(add=[s.obstacle])
+        self.run.obstacle_placed_s = self.run.experiment_time_s
 
 
 # --- the GP (gpCAM's log-GP: intensities are positive and span decades) -----------------------
-def observations(run: Run, settings: Settings) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+def observations(points, counts, settings: Settings) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """x, rate (counts+1)/t (positive, for the log-GP) and its Poisson variance (counts+1)/t^2."""
     t = settings.counting_time_s
-    c = np.asarray(run.counts, dtype=float) + 1.0
-    return np.asarray(run.points), c / t, c / t ** 2
+    c = np.asarray(counts, dtype=float) + 1.0
+    return np.asarray(points), c / t, c / t ** 2
 
 
 def hyperparameter_bounds(space: HkleSpace) -> np.ndarray:
@@ -125,15 +154,14 @@ def hyperparameter_bounds(space: HkleSpace) -> np.ndarray:
     return np.array([[0.05, 20.0], [0.02, span[0]], [0.05, span[1]]])
 
 
-def new_gp(run: Run, settings: Settings, cost: Optional[GuardCost] = None):
+def new_gp(points, counts, settings: Settings, cost=None):
     import gpcam
 
-    x, y, v = observations(run, settings)
+    x, y, v = observations(points, counts, settings)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        gp = gpcam.LogGPOptimizer(x, y, noise_variances=v, cost_function=cost,
-                                  init_hyperparameters=np.array([1.0, 0.2, 0.5]))
-    return gp
+        return gpcam.LogGPOptimizer(x, y, noise_variances=v, cost_function=cost,
+                                    init_hyperparameters=np.array([1.0, 0.2, 0.5]))
 
 
 def train(gp, settings: Settings, seed: int) -> None:
@@ -144,106 +172,124 @@ def train(gp, settings: Settings, seed: int) -> None:
                  max_iter=settings.train_iter)
 
 
-def tell(gp, run: Run, settings: Settings) -> None:
-    x, y, v = observations(run, settings)
-    gp.tell(x[-1:], y[-1:], noise_variances=v[-1:])
-
-
 def intensity_std(x, gpo) -> np.ndarray:
     """Acquisition: the posterior standard deviation of the intensity (not of its log), as in
     log-GP active learning for TAS: the agent looks where the signal is uncertain."""
     return np.asarray(gpo.evaluate_posterior(x)["std"]).reshape(-1)
 
 
-def reconstruction_error(run: Run, settings: Settings, test: np.ndarray, seed: int) -> float:
-    """Relative L2 error of the log-GP mean intensity against the true model on ``test``."""
-    if len(run.points) < 2:
+def error_at(run: Run, settings: Settings, test: np.ndarray, seed: int, until_s: float = float("inf")) -> float:
+    """The weighted error (dispersion_models.weighted_error) of a log-GP fitted to the points
+    counted by ``until_s`` of experiment time, on the ``test`` points."""
+    n = int(np.searchsorted(np.asarray(run.times), until_s, side="right"))
+    if n < 2:
         return float("nan")
-    gp = new_gp(run, settings)
+    gp = new_gp(run.points[:n], run.counts[:n], settings)
     train(gp, settings, seed)
     mean = np.asarray(gp.evaluate_posterior(test)["mean"]).reshape(-1)
-    truth = settings.model.rate(test)
-    run.gp = gp
-    return float(np.linalg.norm(mean - truth) / np.linalg.norm(truth))
+    if n == len(run.points):
+        run.gp = gp
+    return weighted_error(mean, settings.model.rate(test))
 
 
-# --- the three cases ----------------------------------------------------------------------------
+# --- the agents -------------------------------------------------------------------------------
 def start(client, tas: SimulatedTAS, settings: Settings, seed: int, rng) -> None:
-    """The same seeded first points for every case: each drawn from the candidates the guard can
-    reach from where the instrument stands, and driven to as the guard allows."""
+    """The same seeded first points for every agent: each drawn from the candidates the guard can
+    reach from where the instrument stands, and driven to as costed."""
     pick = np.random.default_rng(seed)
     for _ in range(settings.initial_points):
         evs = client.evaluate_targets(tas.pose, settings.space.hkles(settings.candidates), plan_paths=True)
-        ok = np.flatnonzero([e.reachable for e in evs])
+        ok = np.flatnonzero([costed_reachable(e) for e in evs])
         i = int(ok[pick.integers(len(ok))])
-        if tas.drive(evs[i])[0]:
-            tas.count(settings, rng, settings.candidates[i])
+        if tas.drive_guarded(evs[i])[0]:
+            tas.count(rng, settings.candidates[i])
 
 
-def run_guarded(client, settings: Settings, seed: int, on_step=None) -> Run:
-    """gpCAM with the guard: GuardCost as gpCAM's cost, candidates filtered by ask_reachable, each
-    point driven as the guard timed it (direct when safe, else along the planned path)."""
-    run = Run("guarded")
+def agent_name(cost: str, guarded: bool) -> str:
+    return f"{cost}-cost{'+guard' if guarded else ''}"
+
+
+def run_agent(client, settings: Settings, seed: int, cost: str, guarded: bool, straight: Optional[StraightLineCost]
+              = None, name: Optional[str] = None) -> Run:
+    """gpCAM (log-GP, acquisition = posterior standard deviation of the intensity) with ``cost``
+    ("none", "straight", "guard") as its cost function, with or without the guard."""
+    if cost not in COSTS:
+        raise ValueError(f"cost: one of {COSTS}, got {cost!r}")
+    run = Run(name or agent_name(cost, guarded))
     rng = np.random.default_rng(seed + 1)
-    tas = SimulatedTAS(client, settings.start_pose, run)
-    cost = GuardCost(client, settings.space, counting_time_s=settings.counting_time_s)
+    tas = SimulatedTAS(client, settings, run)
+    guard_cost = GuardCost(client, settings.space, counting_time_s=settings.counting_time_s)
+    if cost == "straight" and straight is None:
+        straight = StraightLineCost.from_guard(client, settings.space, settings.candidates, settings.counting_time_s)
+    gp_cost = {"none": None, "straight": straight, "guard": guard_cost}[cost]
     start(client, tas, settings, seed, rng)
-    gp = new_gp(run, settings, cost)
-    train(gp, settings, seed)
-    while len(run.points) < settings.steps:
-        here = run.points[-1]
-        cost.place(here, tas.pose)
-        prop = ask_reachable(gp, cost, settings.candidates, position=here, acquisition_function=intensity_std)
-        if on_step is not None:
-            on_step(run, prop)
-        if not prop.found or run.experiment_time_s + prop.cost_s > settings.budget_s:
-            break
-        ok, reason = tas.drive(prop.evaluation)
-        if not ok:  # the obstacles changed between the ask and the drive
-            run.refused.append((prop.x, reason))
-            continue
-        tas.count(settings, rng, prop.x)
-        tell(gp, run, settings)
-        if len(run.points) % settings.train_every == 0:
-            train(gp, settings, seed + len(run.points))
-    return run
-
-
-def run_unguarded(client, settings: Settings, seed: int) -> Run:
-    """gpCAM without the guard: no travel cost, every candidate allowed, straight moves.
-
-    A proposal with no angles within limits, or colliding where it stands, or out of reach, is
-    counted and dropped from the candidates. A straight move that would collide is counted too;
-    the simulation then lets an operator drive the guard's planned path instead, charging only its
-    travel time (a real instrument would have hit something first)."""
-    run = Run("unguarded")
-    rng = np.random.default_rng(seed + 1)
-    tas = SimulatedTAS(client, settings.start_pose, run)
-    start(client, tas, settings, seed, rng)  # the same start as the guarded run
-    gp = new_gp(run, settings)
+    gp = new_gp(run.points, run.counts, settings, gp_cost)
     train(gp, settings, seed)
     left = [np.array(c) for c in settings.candidates]
-    while len(run.points) < settings.steps and left:
-        res = gp.ask(left, acquisition_function=intensity_std, n=1, vectorized=True)
-        x = np.asarray(res["x"], dtype=float).reshape(-1, 2)[0]
-        ev = client.evaluate_targets(tas.pose, [settings.space.hkle(x)], plan_paths=True)[0]
-        if not ev.reachable:
-            run.refused.append((x, ev.reason))
-            left = [c for c in left if not np.array_equal(c, x)]
-            continue
-        if run.experiment_time_s + ev.path_travel_time_s + settings.counting_time_s > settings.budget_s:
-            break
-        if not ev.safe_directly:
-            run.refused.append((x, f"the straight move would collide: {ev.reason}"))
-            run.collisions += 1
-        if not tas.drive(ev)[0]:
-            left = [c for c in left if not np.array_equal(c, x)]
-            continue
-        tas.count(settings, rng, x)
-        tell(gp, run, settings)
-        if len(run.points) % settings.train_every == 0:
-            train(gp, settings, seed + len(run.points))
+    try:
+        while len(run.points) < settings.steps and left:
+            tas.place_obstacle()
+            here = run.points[-1]
+            for c in (guard_cost, straight):
+                if c is not None:
+                    c.place(here, tas.pose)
+            position = None if gp_cost is None else here
+            if guarded:
+                ok, x, ev = _ask_guarded(gp, guard_cost, gp_cost, settings, here, position)
+                if not ok:
+                    break
+                if run.experiment_time_s + guard_cost.seconds([ev])[0] > settings.budget_s:
+                    break
+                moved, reason = tas.drive_guarded(ev)
+            else:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    res = gp.ask(left, position=position, acquisition_function=intensity_std, n=1, vectorized=True)
+                x = np.asarray(res["x"], dtype=float).reshape(-1, 2)[0]
+                angles = straight.angles(x) if straight is not None else _angles(client, settings.space, x)
+                if run.experiment_time_s + settings.counting_time_s > settings.budget_s:
+                    break
+                moved, reason = tas.drive_straight(angles, "the daemon's ComputeAngles refused it")
+                if not moved:
+                    left = [c for c in left if not np.array_equal(c, x)]
+            if not moved:
+                run.refused.append((x, reason))
+                continue
+            tas.count(rng, x)
+            px, py, pv = observations(run.points[-1:], run.counts[-1:], settings)
+            gp.tell(px, py, noise_variances=pv)
+            if len(run.points) % settings.train_every == 0:
+                train(gp, settings, seed + len(run.points))
+    finally:
+        if run.obstacle_placed_s is not None:
+            client.update_obstacles(remove=[settings.obstacle["name"]])
     return run
+
+
+def _ask_guarded(gp, guard_cost: GuardCost, gp_cost, settings: Settings, here, position):
+    """One ask over the reachable candidates: ask_reachable with the guard's cost, else the same
+    filter with gpCAM's own cost (or none)."""
+    if gp_cost is guard_cost:
+        prop = ask_reachable(gp, guard_cost, settings.candidates, position=here, acquisition_function=intensity_std)
+        return prop.found, prop.x, prop.evaluation
+    evs = guard_cost.evaluate(here, settings.candidates)
+    keep = [i for i, e in enumerate(evs) if costed_reachable(e)]
+    if not keep:
+        return False, None, None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = gp.ask([settings.candidates[i] for i in keep], position=position, acquisition_function=intensity_std,
+                     n=1, vectorized=True)
+    x = np.asarray(res["x"], dtype=float).reshape(-1, 2)[0]
+    i = next(i for i in keep if np.array_equal(settings.candidates[i], x))
+    return True, x, evs[i]
+
+
+def _angles(client, space: HkleSpace, x) -> Optional[Dict[str, float]]:
+    try:
+        return client.compute_angles(hkle=space.hkle(x)).angles
+    except tasguard.GuardError:
+        return None
 
 
 def grid_points(settings: Settings, n: int) -> np.ndarray:
@@ -260,21 +306,22 @@ def grid_points(settings: Settings, n: int) -> np.ndarray:
 
 
 def run_grid(client, settings: Settings, n_points: int, seed: int) -> Run:
-    """A plain grid scan of about ``n_points`` points, driven along planned paths; points the guard
-    finds unreachable are skipped (and counted)."""
+    """A plain grid scan of about ``n_points`` points, driven as costed; points the guard finds
+    unreachable are skipped (and counted)."""
     run = Run("grid")
     rng = np.random.default_rng(seed + 1)
-    tas = SimulatedTAS(client, settings.start_pose, run)
+    tas = SimulatedTAS(client, settings, run)
     for x in grid_points(settings, n_points):
         goal = client.evaluate_targets(tas.pose, [settings.space.hkle(x)], plan_paths=True)[0]
-        if not goal.reachable:
+        if not costed_reachable(goal):
             run.refused.append((x, goal.reason))
             continue
-        if run.experiment_time_s + goal.path_travel_time_s + settings.counting_time_s > settings.budget_s:
+        if run.experiment_time_s + GuardCost(client, settings.space).seconds([goal])[0] \
+                + settings.counting_time_s > settings.budget_s:
             break
-        ok, reason = tas.drive(goal)
+        ok, reason = tas.drive_guarded(goal)
         if not ok:
             run.refused.append((x, reason))
             continue
-        tas.count(settings, rng, x)
+        tas.count(rng, x)
     return run

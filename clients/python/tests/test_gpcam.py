@@ -20,7 +20,9 @@ else:
 np = pytest.importorskip("numpy")
 
 from conftest import Daemon, free_port  # noqa: E402
-from tasguard.integrations.gpcam import GuardCost, HkleSpace, ask_reachable  # noqa: E402
+from tasguard.integrations.agent import costed_seconds  # noqa: E402
+from tasguard.integrations.gpcam import (GuardCost, HkleSpace, StraightLineCost, ask_batch,  # noqa: E402
+                                         ask_reachable, axis_speeds, drive_as_costed)
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 EXAMPLES = os.path.join(HERE, "..", "examples")
@@ -87,24 +89,15 @@ def first_point(guard, near=(1.2, 2.5)):
 
 
 def drive(guard, pose, ev, versions):
-    """Drives to an evaluated target the way EvaluateTargets timed it: the direct move when it is
-    safe directly, else the planned path (every segment re-checked). Returns the waypoints.
-    The planned time equals the evaluated one when both used the same road map (a rebuild after
-    an obstacle update may land between the two calls)."""
-    # A safe direct move is still detoured when its driven trace leaves the planner's corridor
-    # (then the evaluated path time is the planned one).
-    if ev.safe_directly and ev.path_travel_time_s == ev.direct_travel_time_s:
-        v = guard.validate_move(pose, ev.target_angles)
-        assert v.safe, f"the guard refused the direct move: {v.reason}"
-        assert v.duration_s == pytest.approx(ev.path_travel_time_s, rel=1e-9, abs=1e-9)
-        return [pose, ev.target_angles]
-    plan = guard.plan_path(pose, ev.target_angles)
-    assert plan.found, f"the guard refused the proposal: {plan.reason}"
-    segments = list(zip(plan.waypoints[:-1], plan.waypoints[1:]))
-    assert all(v.safe for v in guard.validate_moves(segments)), "a planned segment is not safe"
-    if plan.versions.roadmap_version == versions.roadmap_version:
-        assert plan.travel_time_s == pytest.approx(ev.path_travel_time_s, rel=1e-9, abs=1e-9)
-    return list(plan.waypoints)
+    """Drives to an evaluated target the way it was costed (drive_as_costed: the direct move when
+    it is safe directly, else the planned path, every segment checked again). Returns the
+    waypoints. The driven time equals the costed one when both used the same road map (a
+    rebuild after an obstacle update may land between the two calls)."""
+    d = drive_as_costed(guard, pose, ev, move=lambda a, b: None)
+    assert d.ok, f"the guard refused the proposal: {d.reason}"
+    if d.direct or d.versions.roadmap_version == versions.roadmap_version:
+        assert d.travel_time_s == pytest.approx(costed_seconds(ev), rel=1e-6, abs=1e-6)
+    return list(d.waypoints)
 
 
 def run_loop(guard, gp, cost, here, pose, steps, acquisition="variance"):
@@ -120,16 +113,17 @@ def run_loop(guard, gp, cost, here, pose, steps, acquisition="variance"):
     return here, pose, proposals
 
 
-def test_cost_is_evaluate_targets_path_travel_time(guard):
+def test_cost_is_the_costed_travel_time_of_evaluate_targets(guard):
     cost = GuardCost(guard, SPACE)
     here = CANDIDATES[0]
     cost.place(here, START)
     got = cost(here, CANDIDATES)
     evs = guard.evaluate_targets(START, SPACE.hkles(CANDIDATES), plan_paths=True)
-    want = np.array([e.path_travel_time_s if e.reachable else np.inf for e in evs])
+    want = np.array([e.direct_travel_time_s if e.safe_directly else e.path_travel_time_s if e.reachable else np.inf
+                     for e in evs])
     assert got.shape == (len(CANDIDATES),)
     np.testing.assert_allclose(got, np.maximum(want, cost.min_cost_s), rtol=1e-12)
-    reachable = np.array([e.reachable for e in evs])
+    reachable = np.array([e.reachable or e.safe_directly for e in evs])
     detour = np.array([e.reachable and not e.safe_directly for e in evs])
     assert reachable.any() and (~reachable).any(), "the window should hold reachable and unreachable points"
     assert detour.any(), "some candidates need a planned detour (plan_paths counts it)"
@@ -141,6 +135,34 @@ def test_cost_is_evaluate_targets_path_travel_time(guard):
     # Without a placed pose the origin's angles come from the daemon (ComputeAngles).
     fresh = GuardCost(guard, SPACE)
     assert fresh.pose(here) == guard.compute_angles(hkle=SPACE.hkle(here)).angles
+
+
+def test_a_target_whose_direct_move_is_safe_costs_the_direct_time(guard):
+    """The over-costing case: from (h, E) = (0.6, 3.5) the straight move to (0.8, 2.1) is safe
+    in ~18 s, but the road map's path detours (~183 s); the cost is what will be driven, the
+    direct move, and so for every candidate the sweep check passes from that pose."""
+    space = HkleSpace([[0.55, 2.05], [1.5, 5.5]], names=("h", "E"))
+    here, there = np.array([0.6, 3.5]), np.array([0.8, 2.1])
+    pose = guard.compute_angles(hkle=space.hkle(here)).angles
+    cost = GuardCost(guard, space, counting_time_s=30.0)
+    cost.place(here, pose)
+    ev = guard.evaluate_targets(pose, [space.hkle(there)], plan_paths=True)[0]
+    v = guard.validate_move(pose, ev.target_angles)
+    assert v.safe and ev.safe_directly, v.reason
+    assert float(cost(here, there)[0]) == pytest.approx(v.duration_s + 30.0, rel=1e-9)
+    assert v.duration_s < 30.0, "the direct move takes about 18 s"
+    # Every candidate of the window from this pose: a safe direct move costs its ValidateMove time.
+    cands = space.grid((31, 21))
+    got = cost(here, cands)
+    evs = cost.last[1]
+    direct = [i for i, e in enumerate(evs) if e.safe_directly]
+    verdicts = guard.validate_moves([(pose, evs[i].target_angles) for i in direct])
+    assert len(direct) > 100 and all(x.safe for x in verdicts)
+    np.testing.assert_allclose(got[direct], [x.duration_s + 30.0 for x in verdicts], rtol=1e-9)
+    # ... and it is driven that way: one segment, the time charged.
+    d = drive_as_costed(guard, pose, ev, move=lambda a, b: None)
+    assert d.ok and d.direct and d.segments_driven == 1
+    assert d.travel_time_s == pytest.approx(float(cost(here, there)[0]) - 30.0, rel=1e-9)
 
 
 def test_twenty_step_loop_proposes_nothing_the_guard_refuses(guard, mdaemon):
@@ -199,7 +221,7 @@ def test_obstacle_added_while_running_removes_its_region_from_proposals(guard):
     assert all({tuple(x) for x, _ in p.refused} >= keys for p in after)
 
 
-def test_example_runs_three_cases_and_writes_the_picture(mdaemon, tmp_path):
+def test_example_runs_its_cases_and_writes_the_picture(mdaemon, tmp_path):
     png = tmp_path / "dispersion.png"
     r = subprocess.run([sys.executable, os.path.join(EXAMPLES, "autonomous_dispersion.py"), "--target",
                         mdaemon.target, "--seed", "3", "--steps", "10", "--grid-h", "13", "--grid-e", "9",
@@ -207,15 +229,22 @@ def test_example_runs_three_cases_and_writes_the_picture(mdaemon, tmp_path):
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
-    for case in ("guarded", "unguarded", "grid"):
+    for case in ("guarded", "unguarded", "naive_cost", "grid"):
         s = out[case]
         for key in ("steps", "experiment_time_s", "travel_time_s", "reconstruction_error", "refused_proposals"):
             assert key in s, (case, key)
         assert 0 < s["steps"] <= 10 and s["experiment_time_s"] >= s["travel_time_s"] > 0
-        assert s["experiment_time_s"] == pytest.approx(s["travel_time_s"] + 30.0 * s["steps"], abs=0.2)
+        assert s["experiment_time_s"] == pytest.approx(s["travel_time_s"] + 30.0 * s["steps"] + s["lost_time_s"],
+                                                       abs=0.2)
         assert 0 < s["reconstruction_error"] < 2
+    for case in ("guarded", "grid"):  # with the guard nothing is charged
+        assert out[case]["lost_time_s"] == 0 and out[case]["would_collide"] == 0
     assert out["guarded"]["refused_proposals"] == 0
     assert out["grid"]["refused_proposals"] > 0  # the grid crosses the unreachable hole; the guard skips it
+    # Without the guard each refusal is charged: at least the refusal charge (10 s) apiece.
+    for case in ("unguarded", "naive_cost"):
+        assert out[case]["lost_time_s"] >= 10.0 * out[case]["refused_proposals"] - 0.2
+    assert out["settings"]["collision_charge_s"] == 600.0
     assert png.stat().st_size > 20_000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
