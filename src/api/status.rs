@@ -153,9 +153,15 @@ pub fn invalid_stream(why: &str) -> Status {
     Status::invalid_argument(format!("cannot read the request: {why}"))
 }
 
-/// INTERNAL, logged once here.
+/// Internal failures are logged here, at most 10 a minute (a failing disk fails every
+/// request); the next line let through counts the rest (`suppressed`).
+static INTERNAL_LOG: crate::telemetry::RateLimit = crate::telemetry::RateLimit::new(10, 60);
+
+/// INTERNAL, logged once here (rate-limited).
 pub fn internal(e: &dyn std::fmt::Display) -> Status {
-    tracing::error!(error = %e, "internal failure");
+    if let Some(suppressed) = INTERNAL_LOG.allow() {
+        tracing::error!(error = %e, suppressed, "internal failure");
+    }
     Status::internal(e.to_string())
 }
 
@@ -173,7 +179,9 @@ impl From<EngineError> for Status {
                 field_status(Code::ResourceExhausted, field, message)
             }
             EngineError::Corrupt { .. } | EngineError::Io(_) | EngineError::Internal(_) => {
-                tracing::error!(error = %e, "engine failure");
+                if let Some(suppressed) = INTERNAL_LOG.allow() {
+                    tracing::error!(error = %e, suppressed, "engine failure");
+                }
                 Status::internal(e.to_string())
             }
         }
