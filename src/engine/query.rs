@@ -15,7 +15,9 @@ use crate::collision::{
     check_batch_within, check_motion_within, Budget, DriveCommand, MotionError, MotionMode, Verdict,
 };
 use crate::model::Pose;
-use crate::planner::{map_at, maps_ready, off_plane_axis, plan_with, PlanOutcome, PlanRequest};
+use crate::planner::{
+    map_at, maps_ready, off_plane_axis, plan_with, takes_direct, PlanOutcome, PlanRequest, Strategy,
+};
 
 /// What an answer was computed against: the obstacle set always, the road map when one was
 /// used.
@@ -133,11 +135,15 @@ pub struct TargetEvaluation {
     pub direct_travel_time_s: f64,
     /// A safe way exists: the direct move, or a planned path.
     pub reachable: bool,
-    /// Travel time of that way, seconds (0 when unreachable).
+    /// Travel time of that way, seconds (0 when unreachable): the direct move's when the
+    /// sweep check passes it ([`takes_direct`]), else the planned path's.
     pub path_travel_time_s: f64,
     /// Its length in the configuration plane (a4 × a2 for fixed kf, a4 × a6 for fixed ki),
     /// degrees (0 when unreachable).
     pub path_length_deg: f64,
+    /// Smallest padded body distance the sweep check measured along that way, metres (0
+    /// when unreachable).
+    pub min_clearance_m: f64,
     /// Why, in words.
     pub reason: String,
 }
@@ -229,7 +235,8 @@ impl Guard {
 
     /// Judges candidate targets from `current`: is the direct move safe, and (with
     /// `plan_paths`, on the road map) is there a planned path, with travel times and
-    /// lengths. One snapshot for all targets; targets in parallel.
+    /// lengths. The way costed is the one PlanPath (`shortest`) returns: the direct move when
+    /// the sweep check passes it, else the planned path. One snapshot for all targets; targets in parallel.
     pub fn evaluate(
         &self,
         current: Pose,
@@ -259,17 +266,30 @@ impl Guard {
                 let mut e = TargetEvaluation::default();
                 let mut cmd = DriveCommand::to_pose(current, target);
                 cmd.mode = mode.clone();
-                match check_motion_within(&s.checker, &cmd, budget) {
+                let direct = match check_motion_within(&s.checker, &cmd, budget) {
                     Ok(v) => {
                         e.safe_directly = v.safe();
                         e.direct_travel_time_s = v.duration_s;
-                        e.reason = v.reason;
+                        e.reason = v.reason.clone();
+                        Some(v)
                     }
-                    Err(err) => e.reason = err.to_string(),
-                }
-                if let Some(m) = &mapped {
-                    // The same planner as PlanPath: its direct-move decision (on the driven
-                    // trace), waypoints, times and lengths.
+                    Err(err) => {
+                        e.reason = err.to_string();
+                        None
+                    }
+                };
+                // The one rule of what will be driven (the planner's, so PlanPath answers the
+                // same): the direct move when the sweep check passes it, else the planned path.
+                if direct
+                    .as_ref()
+                    .is_some_and(|v| takes_direct(Strategy::Shortest, v))
+                {
+                    e.reachable = true;
+                    e.path_travel_time_s = e.direct_travel_time_s;
+                    e.path_length_deg =
+                        (target.get(x) - current.get(x)).hypot(target.get(y) - current.get(y));
+                    e.min_clearance_m = direct.map_or(0.0, |v| v.min_clearance_m);
+                } else if let Some(m) = &mapped {
                     let mut req = PlanRequest::new(current, *target);
                     req.mode = mode.clone();
                     match m.plan(&req, budget) {
@@ -278,18 +298,12 @@ impl Guard {
                                 e.reachable = true;
                                 e.path_travel_time_s = p.travel_time_s;
                                 e.path_length_deg = p.length_deg;
+                                e.min_clearance_m = p.min_clearance_m;
                             }
-                            if !e.safe_directly || out.found().is_none() {
-                                e.reason = out.reason();
-                            }
+                            e.reason = out.reason();
                         }
                         Err(err) => e.reason = err.to_string(),
                     }
-                } else if e.safe_directly {
-                    e.reachable = true;
-                    e.path_travel_time_s = e.direct_travel_time_s;
-                    e.path_length_deg =
-                        (target.get(x) - current.get(x)).hypot(target.get(y) - current.get(y));
                 }
                 e
             })

@@ -13,8 +13,8 @@
 //! `no path` only when none of them has a free sweep (or none joins the maps), and the reason
 //! says at the start, at the goal and how many points were tried.
 //!
-//! Unless the direct move is safe and keeps the clearance in both maps: then the arm moves
-//! with the plane axes, in one command. Its plane clearance is then measured in the maps of
+//! Unless the direct move is taken (`shortest` and the sweep check passes it): then the arm
+//! moves with the plane axes, in one command. Its plane clearance is then measured in the maps of
 //! the two end values of the arm; the values in between are covered by the sweep check only.
 
 use std::collections::VecDeque;
@@ -206,16 +206,15 @@ pub fn plan(
         budget,
     };
     let cs = &ctx.cor;
-    // 1. The direct move, arm and plane axes together (`shortest` only; its trace first, as
-    //    in the plane planner, since a sweep into a collision is the dear test).
+    // 1. The direct move, arm and plane axes together (`shortest` only), when the sweep check
+    //    passes it ([`super::takes_direct`]); its plane clearance is measured in both maps.
     if req.strategy == Strategy::Shortest {
-        if let Some(t) = cs.trace_poses(&req.start, &req.goal) {
-            if cs.trace_keeps(&t, need) && cg.trace_keeps(&t, need) {
-                let clearance = || cs.trace_clearance(&t).min(cg.trace_clearance(&t));
-                if let Some(out) = ctx.direct(req, (s, g), clearance) {
-                    return out;
-                }
-            }
+        let clearance = || {
+            cs.trace_poses(&req.start, &req.goal)
+                .map_or(0.0, |t| cs.trace_clearance(&t).min(cg.trace_clearance(&t)))
+        };
+        if let Some(out) = ctx.direct(req, (s, g), clearance) {
+            return out;
         }
     }
 

@@ -1,5 +1,6 @@
-//! Safe paths between two poses: a direct move when the sweep check allows it, else along the
-//! road map (retract start and goal onto it, A*, shortcut), and every returned segment
+//! Safe paths between two poses: the direct move when the sweep check passes it (`shortest`,
+//! [`takes_direct`]), else along the road map (retract start and goal onto it, A*, shortcut),
+//! and every returned segment
 //! verified with the exact sweep check in the requested motor mode against the checker's
 //! (current) obstacles. No unverified path is ever returned. Start and goal may differ in
 //! the arm outside the plane (a6 for fixed kf, a2 for fixed ki): `arm` chooses where it moves.
@@ -25,13 +26,26 @@ use crate::roadmap::{self, Cost, Roadmap, RoadmapError};
 /// Which path to prefer.
 #[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
 pub enum Strategy {
-    /// Least travel time, keeping the configured minimum clearance in the plane.
+    /// Least travel time: the direct move whenever the sweep check passes it (it asks for no
+    /// clearance beyond the padded model, see [`takes_direct`]); otherwise a planned path
+    /// that keeps the configured minimum clearance in the plane.
     #[default]
     Shortest,
     /// Wide berths: everywhere the path keeps what the road map keeps at the narrowest
     /// passage of its route (less a quarter cell), not just the configured minimum;
-    /// shortcuts and waypoints within that, by least travel time.
+    /// shortcuts and waypoints within that, by least travel time. Never the direct move (it
+    /// asks for the road map's berth, which a direct move is not measured against).
     Clearance,
+}
+
+/// The one rule for what will be driven, used by the planner (`PlanPath`) and by target
+/// evaluation (`EvaluateTargets`, whose travel time is the cost agents use): the direct move
+/// when the request's strategy is `shortest` and the sweep check `direct` (of the direct
+/// command in the request's mode, speeds and ramps) passes it, i.e. it keeps the padded
+/// model's contact tolerance at every instant; the clearance it keeps is stated in
+/// [`PlannedPath::min_clearance_m`] and `min_clearance_deg`. Otherwise the planned path.
+pub fn takes_direct(strategy: Strategy, direct: &Verdict) -> bool {
+    strategy == Strategy::Shortest && direct.safe()
 }
 
 /// The configuration-plane grid and its road map, built together from one instrument.
@@ -211,10 +225,9 @@ impl Ctx<'_> {
 }
 
 impl Ctx<'_> {
-    /// The direct move from `req.start` to `req.goal` (plane points `s`, `g`), whose driven
-    /// trace the caller found to keep the plane clearance: `Found` when its sweep is safe (with
-    /// `clearance_deg()`, the trace's clearance), `Undecided` when the budget ran out, `None`
-    /// when it is not safe.
+    /// The direct move from `req.start` to `req.goal` (plane points `s`, `g`): `Found` when
+    /// [`takes_direct`] takes it (with `clearance_deg()`, its driven trace's plane
+    /// clearance), `Undecided` when the budget ran out, `None` when it is not taken.
     fn direct(
         &self,
         req: &PlanRequest,
@@ -225,7 +238,7 @@ impl Ctx<'_> {
         if let Some(out) = self.stopped() {
             return Some(out);
         }
-        direct.safe().then(|| {
+        takes_direct(req.strategy, &direct).then(|| {
             PlanOutcome::Found(PlannedPath {
                 waypoints: vec![req.start, req.goal],
                 direct: true,
@@ -337,17 +350,17 @@ fn plan_plane(
         required.min(cor.clearance(p)).min(cor.clearance(q)) - cor.slack_deg
     };
 
-    // 1. The direct move (`shortest` only), if its driven trace keeps the plane clearance and
-    //    it is safe. The trace is tested first: it is a few microseconds, while a sweep check
-    //    that runs into the forbidden region must find its first contact (on the default
-    //    instrument's detour, a quarter of the query).
+    // 1. The direct move (`shortest` only) when the sweep check passes it, whatever its plane
+    //    clearance: the plane promise is the planned path's (a direct move the sweep check
+    //    passes is what the caller's move would be, and a detour would cost it up to 10x the
+    //    time, issue 26).
     if req.strategy == Strategy::Shortest {
-        if let Some(t) = cor.trace_poses(&req.start, &req.goal) {
-            if cor.trace_keeps(&t, end_need(s, g)) {
-                if let Some(out) = ctx.direct(req, (s, g), || cor.trace_clearance(&t)) {
-                    return out;
-                }
-            }
+        let clearance = || {
+            cor.trace_poses(&req.start, &req.goal)
+                .map_or(0.0, |t| cor.trace_clearance(&t))
+        };
+        if let Some(out) = ctx.direct(req, (s, g), clearance) {
+            return out;
         }
     }
 

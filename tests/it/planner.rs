@@ -258,9 +258,9 @@ fn path_quality_against_taspaths() {
         short.length_deg, short.min_clearance_deg
     );
     assert!(short.length_deg <= 196.8, "{}", short.length_deg);
-    // The promise holds on the driven trace to within one cell (0.5° in a2): half a cell of
-    // corridor slack, and where the road map itself keeps less than the end points.
-    assert!(short.min_clearance_deg >= clearance_cfg.min(ends(&s, &g)) - 0.5);
+    // The sweep check passes the direct move (3.25° from the forbidden region in the plane),
+    // so `shortest` drives it (issue 26); the plane promise is a planned path's.
+    assert!(short.direct);
     let wide = run(s, g, Strategy::Clearance);
     eprintln!(
         "case 1 clearance: {:.1} deg, clearance {:.2} deg",

@@ -8,9 +8,9 @@
 //!
 //! Every returned segment must pass the exact sweep check, and the independent sampler
 //! (`trace_sampler`, its own motion model) walks every segment. The arm must move in exactly
-//! one segment: either the direct move (its driven trace measured in the maps at both values
-//! of the arm), or alone at one plane point P, the path before it planned on the map at the
-//! start's value and the path after it on the map at the goal's. Each leg must keep
+//! one segment: either the direct move (taken whenever the sweep check passes it; its driven
+//! trace measured in the maps at both values of the arm), or alone at one plane point P, the path before it planned on the map at the
+//! start's value and the path after it on the map at the goal's. Each leg of a planned path must keep
 //! min(required, clearance of its ends, widest passage) − one cell away from its ends, and
 //! the reported `min_clearance_deg` must match the sampled minimum (legs and P in both maps)
 //! within one cell.
@@ -78,28 +78,14 @@ fn check_arm_path(
     };
     let cell = ms.spec().dx_deg.max(ms.spec().dy_deg);
     let (sampled_min, kind) = if p.direct {
-        // One command: the trace must keep the clearance in the maps at both values.
-        let (s, g) = (ms.plane_of(&req.start), mg.plane_of(&req.goal));
-        let required = inst.params.cspace.min_clearance_deg;
-        let bound = required
-            .min(ms.roadmap.clearance_at(s[0], s[1]))
-            .min(mg.roadmap.clearance_at(g[0], g[1]))
-            - cell;
+        // One command, taken because the sweep check passes it (checked above): its plane
+        // clearance is measured in the maps at both values of the arm.
         let (a, b) = (walk(inst, ms, req, w), walk(inst, mg, req, w));
-        let mut m = f64::INFINITY;
-        for ((q, ca), (_, cb)) in a.iter().zip(&b) {
-            let c = ca.min(*cb);
-            m = m.min(c);
-            let away = (q[0] - s[0])
-                .hypot(q[1] - s[1])
-                .min((q[0] - g[0]).hypot(q[1] - g[1]));
-            if away > cell && c < bound {
-                return Err(format!(
-                    "direct: driven clearance {c:.3} deg at ({:.3}, {:.3}) below {bound:.3} deg",
-                    q[0], q[1]
-                ));
-            }
-        }
+        let m = a
+            .iter()
+            .zip(&b)
+            .map(|((_, ca), (_, cb))| ca.min(*cb))
+            .fold(f64::INFINITY, f64::min);
         (m, ArmMove::Direct)
     } else {
         // The arm alone at P, between the leg on the start's map and the leg on the goal's.

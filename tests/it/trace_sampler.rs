@@ -243,7 +243,16 @@ pub fn check_path(
     p: &PlannedPath,
 ) -> Result<(), String> {
     sweeps_pass(checker, req, &p.waypoints)?;
-    let sampled_min = leg_keeps(checker.instrument(), map, req, &p.waypoints)?;
+    // The direct move promises the sweep check only (it is taken whenever that passes it,
+    // issue 26); a planned path also keeps the plane clearance.
+    let sampled_min = if p.direct {
+        walk(checker.instrument(), map, req, &p.waypoints)
+            .iter()
+            .map(|s| s.1)
+            .fold(f64::INFINITY, f64::min)
+    } else {
+        leg_keeps(checker.instrument(), map, req, &p.waypoints)?
+    };
     let cell = map.spec().dx_deg.max(map.spec().dy_deg);
     if (p.min_clearance_deg - sampled_min).abs() > cell {
         return Err(format!(

@@ -184,6 +184,7 @@ pub(super) async fn evaluate_targets(
                             reachable: e.reachable,
                             path_travel_time_s: e.path_travel_time_s,
                             path_length_deg: e.path_length_deg,
+                            min_clearance_m: e.min_clearance_m,
                             reason: e.reason,
                         }
                     }

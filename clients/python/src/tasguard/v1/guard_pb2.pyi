@@ -292,7 +292,7 @@ class EvaluateTargetsRequest(_message.Message):
     def __init__(self, current: _Optional[_Union[Angles, _Mapping]] = ..., targets: _Optional[_Iterable[_Union[Position, _Mapping]]] = ..., mode: _Optional[_Union[MotionMode, str]] = ..., plan_paths: _Optional[bool] = ...) -> None: ...
 
 class TargetEvaluation(_message.Message):
-    __slots__ = ("reachable", "safe_directly", "direct_travel_time_s", "path_travel_time_s", "path_length_deg", "reason", "target_angles")
+    __slots__ = ("reachable", "safe_directly", "direct_travel_time_s", "path_travel_time_s", "path_length_deg", "reason", "target_angles", "min_clearance_m")
     REACHABLE_FIELD_NUMBER: _ClassVar[int]
     SAFE_DIRECTLY_FIELD_NUMBER: _ClassVar[int]
     DIRECT_TRAVEL_TIME_S_FIELD_NUMBER: _ClassVar[int]
@@ -300,6 +300,7 @@ class TargetEvaluation(_message.Message):
     PATH_LENGTH_DEG_FIELD_NUMBER: _ClassVar[int]
     REASON_FIELD_NUMBER: _ClassVar[int]
     TARGET_ANGLES_FIELD_NUMBER: _ClassVar[int]
+    MIN_CLEARANCE_M_FIELD_NUMBER: _ClassVar[int]
     reachable: bool
     safe_directly: bool
     direct_travel_time_s: float
@@ -307,7 +308,8 @@ class TargetEvaluation(_message.Message):
     path_length_deg: float
     reason: str
     target_angles: Angles
-    def __init__(self, reachable: _Optional[bool] = ..., safe_directly: _Optional[bool] = ..., direct_travel_time_s: _Optional[float] = ..., path_travel_time_s: _Optional[float] = ..., path_length_deg: _Optional[float] = ..., reason: _Optional[str] = ..., target_angles: _Optional[_Union[Angles, _Mapping]] = ...) -> None: ...
+    min_clearance_m: float
+    def __init__(self, reachable: _Optional[bool] = ..., safe_directly: _Optional[bool] = ..., direct_travel_time_s: _Optional[float] = ..., path_travel_time_s: _Optional[float] = ..., path_length_deg: _Optional[float] = ..., reason: _Optional[str] = ..., target_angles: _Optional[_Union[Angles, _Mapping]] = ..., min_clearance_m: _Optional[float] = ...) -> None: ...
 
 class EvaluateTargetsResponse(_message.Message):
     __slots__ = ("evaluations", "versions")
