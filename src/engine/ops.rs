@@ -180,10 +180,11 @@ fn apply(
                 let j = a
                     .position(name)
                     .ok_or_else(|| a.unknown(name, field, base))?;
-                if !delta_m.iter().all(|x| x.is_finite()) {
+                let span = crate::model::extent::SIZE_M;
+                if !delta_m.iter().all(|x| x.is_finite() && x.abs() <= span) {
                     return Err(invalid(
                         op_path(i).key("move").key("delta_m"),
-                        format!("must be three finite numbers (m), got {delta_m:?}"),
+                        format!("must be three finite numbers within ±{span} m, got {delta_m:?}"),
                     ));
                 }
                 // An entry an earlier op of this request brought without one shape is that

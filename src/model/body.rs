@@ -261,26 +261,15 @@ pub struct Body {
     pub upright: Option<Upright>,
 }
 
+/// A position on the floor ([`super::extent::position`]) as a vector.
 pub(super) fn finite3(v: [f64; 3], path: FieldPath) -> Result<Vector, ModelError> {
-    if v.iter().all(|x| x.is_finite()) {
-        Ok(Vector::new(v[0], v[1], v[2]))
-    } else {
-        Err(ModelError::new(
-            path,
-            format!("must be three finite numbers (m), got {v:?}"),
-        ))
-    }
+    let v = super::extent::position(v, path)?;
+    Ok(Vector::new(v[0], v[1], v[2]))
 }
 
+/// A size in range ([`super::extent::size`]).
 fn positive(x: f64, path: FieldPath, what: &str) -> Result<f64, ModelError> {
-    if x.is_finite() && x > 0.0 {
-        Ok(x)
-    } else {
-        Err(ModelError::new(
-            path,
-            format!("{what} must be a finite number > 0, got {x}"),
-        ))
-    }
+    super::extent::size(x, path, what)
 }
 
 /// A shape's parry3d form, its pose in the frame and its closed form (every shape but the
@@ -294,16 +283,9 @@ fn placed(
     Ok(match shape {
         Shape::Box(b) => {
             let c = finite3(b.center_m, key("center_m"))?;
-            let s = finite3(b.size_m, key("size_m"))?;
-            if s.min_element() <= 0.0 {
-                return Err(ModelError::new(
-                    key("size_m"),
-                    format!("edges must be > 0 (m), got {:?}", b.size_m),
-                ));
-            }
-            if !b.yaw_deg.is_finite() {
-                return Err(ModelError::new(key("yaw_deg"), "must be finite"));
-            }
+            let [sx, sy, sz] = super::extent::edges(b.size_m, key("size_m"))?;
+            let s = Vector::new(sx, sy, sz);
+            super::extent::yaw(b.yaw_deg, key("yaw_deg"))?;
             let yaw = b.yaw_deg.to_radians();
             let (sin, cos) = yaw.sin_cos();
             let rot = parry3d::math::Rotation::from_rotation_z(yaw);
@@ -415,12 +397,7 @@ impl Body {
                 frame
             }
         };
-        if !(p.padding_m.is_finite() && p.padding_m >= 0.0) {
-            return Err(ModelError::new(
-                path.clone().key("padding_m"),
-                format!("must be a finite number >= 0 (m), got {}", p.padding_m),
-            ));
-        }
+        super::extent::padding(p.padding_m, path.clone().key("padding_m"))?;
         let geometry = p.shape(path)?;
         let (shape, local, upright) =
             placed(&geometry, is_obstacle, &path.clone().key(geometry.key()))?;

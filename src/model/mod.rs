@@ -3,6 +3,7 @@
 
 mod axis;
 mod body;
+pub mod extent;
 pub mod field;
 mod instrument;
 pub mod limits;

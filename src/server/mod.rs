@@ -52,9 +52,12 @@ pub async fn run(
     let local = listener
         .local_addr()
         .map_err(|e| ServeError::setting("listen", e.to_string()))?;
-    let auth = Auth::new(
-        settings::token(&settings, &env).map_err(|e| ServeError::setting("token_file", e))?,
-    );
+    let field = match settings.token_file {
+        Some(_) => "token_file",
+        None => "TASGUARD_TOKEN",
+    };
+    let auth =
+        Auth::new(settings::token(&settings, &env).map_err(|e| ServeError::setting(field, e))?);
     settings::check_exposure(&local, &auth).map_err(|e| ServeError::setting("listen", e))?;
     let params = settings::instrument_params(&settings)?;
     let gs = settings::guard_settings(&settings, &params);

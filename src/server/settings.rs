@@ -277,7 +277,8 @@ fn file_limits(name: &str, f: &ServeFile, base: Limits) -> Result<Limits, String
 }
 
 /// The token from `token_file`, else `TASGUARD_TOKEN`. Never logged. An empty (or white-space
-/// only) token file is an error: the operator meant to protect mutations and did not.
+/// only) token file, or a set but blank `TASGUARD_TOKEN`, is an error: the operator meant to
+/// protect mutations and did not.
 pub fn token(
     s: &ServeSettings,
     env: &dyn Fn(&str) -> Option<String>,
@@ -294,10 +295,16 @@ pub fn token(
         }
         return Ok(Some(t.to_string()));
     }
-    // An empty variable is the usual way to unset it: no token.
-    Ok(env("TASGUARD_TOKEN")
-        .map(|t| t.trim().to_string())
-        .filter(|t| !t.is_empty()))
+    // Set but blank is the same mistake as a blank file: refuse rather than open mutations.
+    match env("TASGUARD_TOKEN") {
+        None => Ok(None),
+        Some(t) if t.trim().is_empty() => Err(
+            "TASGUARD_TOKEN is set but blank: put the token in it, or unset it to run without \
+             one (refusing to start with mutations open)"
+                .into(),
+        ),
+        Some(t) => Ok(Some(t.trim().to_string())),
+    }
 }
 
 /// Refuses to serve mutations without a token on a non-loopback address.

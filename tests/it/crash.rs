@@ -17,7 +17,7 @@ fn spawn(dir: &std::path::Path, port: u16) -> Child {
             "--data-dir",
             dir.to_str().unwrap(),
         ])
-        .env("TASGUARD_TOKEN", "")
+        .env_remove("TASGUARD_TOKEN")
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()

@@ -250,3 +250,26 @@ async fn unknown_paths_answer_404_and_unknown_methods_unimplemented() {
         .unwrap_err();
     assert_eq!(e.code(), tonic::Code::Unimplemented);
 }
+
+/// A `TASGUARD_TOKEN` set but blank stops the daemon like a blank token file (it would leave
+/// mutations open); unset, the daemon starts without a token.
+#[test]
+fn a_blank_token_variable_refuses_to_start() {
+    let dir = tempfile::tempdir().unwrap();
+    for blank in ["", " ", " \t "] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_tasguard"))
+            .args(["serve", "--listen", "127.0.0.1:0", "--data-dir"])
+            .arg(dir.path())
+            .env("TASGUARD_TOKEN", blank)
+            .env_remove("TASGUARD_TOKEN_FILE")
+            .stdin(std::process::Stdio::null())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{blank:?} started: {err}");
+        assert!(
+            err.contains("TASGUARD_TOKEN is set but blank"),
+            "{blank:?}: {err}"
+        );
+    }
+}

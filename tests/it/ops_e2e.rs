@@ -41,7 +41,7 @@ pub(crate) fn spawn(extra: &[&str], env: &[(&str, &str)]) -> Daemon {
         dir.path().join("data").to_str().unwrap(),
     ])
     .args(extra)
-    .env("TASGUARD_TOKEN", "")
+    .env_remove("TASGUARD_TOKEN")
     .env_remove("NOTIFY_SOCKET")
     .env_remove("WATCHDOG_USEC")
     .stdout(Stdio::null())
@@ -289,7 +289,7 @@ fn loadtest(port: u16, rpc: &str, duration: &str) -> serde_json::Value {
             "0.2",
             "--json",
         ])
-        .env("TASGUARD_TOKEN", "")
+        .env_remove("TASGUARD_TOKEN")
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
