@@ -14,6 +14,7 @@ pub mod auth;
 pub mod codec;
 pub mod convert;
 pub mod monitor;
+pub mod ranges;
 pub mod scene;
 pub mod service;
 pub mod shape;

@@ -80,6 +80,7 @@ words!(
     pb::RebuildState,
     pb::Advice,
     pb::StopCause,
+    pb::RangeBound,
 );
 
 /// The word for a wire number of enum `E` (`unspecified` for an unknown one).
@@ -102,6 +103,7 @@ mod tests {
             ("RebuildState", pb::RebuildState::words()),
             ("Advice", pb::Advice::words()),
             ("StopCause", pb::StopCause::words()),
+            ("RangeBound", pb::RangeBound::words()),
         ])
     }
 

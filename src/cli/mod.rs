@@ -17,6 +17,7 @@ mod map;
 mod output;
 mod plan;
 mod pose;
+mod ranges;
 mod render;
 mod serve;
 
@@ -51,6 +52,9 @@ pub enum Command {
     Check(check::CheckArgs),
     /// Crystal coordinates (h, k, l, E) to motor angles a1..a6 through the UB matrix.
     Angles(angles::AnglesArgs),
+    /// Each axis' free interval at a pose: how far it may travel alone, the others held,
+    /// without a contact or a limit (dynamic soft limits; exact sweep check).
+    Ranges(ranges::RangesArgs),
     /// Plan a safe path (road map of maximal clearance, every segment sweep-verified).
     Plan(plan::PlanArgs),
     /// Sample the configuration plane and build the road map; counts, timings, PGM.
@@ -72,6 +76,7 @@ pub fn run(cli: Cli) -> i32 {
         Command::Check(a) => a.json,
         Command::Angles(a) => a.json,
         Command::Plan(a) => a.json,
+        Command::Ranges(a) => a.json,
         Command::Cspace(a) => a.json,
         Command::Loadtest(a) => a.json,
         Command::Render(_) | Command::Import(_) | Command::Serve(_) => false,
@@ -98,6 +103,7 @@ fn dispatch(cli: Cli) -> Result<i32, Failure> {
         Command::Check(a) => check::run_check(a),
         Command::Angles(a) => angles::run_angles(a),
         Command::Plan(a) => plan::run_plan(a),
+        Command::Ranges(a) => ranges::run_ranges(a),
         Command::Cspace(a) => cspace::run_cspace(a),
         Command::Render(a) => render::run_render(a),
         Command::Serve(a) => serve::run_serve(a),

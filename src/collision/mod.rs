@@ -5,6 +5,7 @@ pub mod budget;
 pub mod command_check;
 pub mod motion;
 pub mod motion_check;
+pub mod ranges;
 pub mod state_check;
 pub mod trace;
 pub mod trajectory;
@@ -17,6 +18,7 @@ pub use motion_check::{
     check_batch, check_batch_within, check_motion, check_motion_within, check_path,
     check_path_within, Contact, Outcome, Verdict,
 };
+pub use ranges::{axis_ranges, AxisRange, AxisRanges, EndBound, RangeEnd};
 pub use state_check::{Clearance, LimitViolation, PoseReport, Scratch, StateChecker};
 pub use trace::PlaneTrace;
 pub use trajectory::{DriveCommand, MotionMode, Trajectory};

@@ -17,6 +17,7 @@ mod guard;
 mod ops;
 mod picture;
 mod query;
+mod ranges;
 mod rebuild;
 mod snapshot;
 pub mod store;

@@ -71,7 +71,7 @@ const KNOWN_SERVICES: [&str; 4] = [
     "/grpc.reflection.v1.ServerReflection/",
     "/grpc.reflection.v1alpha.ServerReflection/",
 ];
-const KNOWN_METHODS: [&str; 18] = [
+const KNOWN_METHODS: [&str; 19] = [
     "ValidateMove",
     "ValidateMoves",
     "PlanPath",
@@ -86,6 +86,7 @@ const KNOWN_METHODS: [&str; 18] = [
     "GetScene",
     "GetMap",
     "GetAuditLog",
+    "GetAxisRanges",
     "Check",
     "Watch",
     "List",

@@ -35,6 +35,8 @@ mod planner;
 mod planner_arm;
 mod planner_arm_trace;
 mod planner_trace;
+mod ranges_e2e;
+mod ranges_property;
 mod roadmap;
 mod server_e2e;
 mod trace_sampler;

@@ -126,8 +126,9 @@ def test_read_methods_match_sync(daemon):
                 await c.validate_moves([(START, {"a4": -60}), {"start": START, "target": {"a4": -175}}]),
                 await c.evaluate_targets(START, [{"a4": -60}, {"h": 1, "k": 0, "l": 0, "energy_mev": 0}]),
                 await c.compute_angles(hkle={"h": 1, "k": 0, "l": 0, "energy_mev": 0}),
-                await c.render_config_space(width_px=400, height_px=300))
-    health, unknown, status, obstacles, verdicts, evals, angles, png = run(go, daemon.target)
+                await c.render_config_space(width_px=400, height_px=300),
+                await c.get_axis_ranges(), await c.get_axis_ranges({"a4": 0}))
+    health, unknown, status, obstacles, verdicts, evals, angles, png, ranges, ranges0 = run(go, daemon.target)
     s = daemon.client()
     assert (health, unknown) == ("SERVING", "SERVICE_UNKNOWN")
     assert status.serving and status.versions == s.get_status().versions
@@ -136,6 +137,8 @@ def test_read_methods_match_sync(daemon):
     assert evals == s.evaluate_targets(START, [{"a4": -60}, {"h": 1, "k": 0, "l": 0, "energy_mev": 0}])
     assert angles == s.compute_angles(hkle={"h": 1, "k": 0, "l": 0, "energy_mev": 0})
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    assert ranges == s.get_axis_ranges() and ranges["a4"].upper.bound == "contact"
+    assert ranges0 == s.get_axis_ranges({"a4": 0}) and ranges0.pose["a4"] == 0
     s.close()
 
 

@@ -177,3 +177,19 @@ def test_obstacles_replace_restores_a_backup(token_daemon, tmp_path):
     dup.write_text(json.dumps({"obstacles": [one, one]}))
     bad = ctl(d, "--token-file", str(tok), "obstacles", "replace", "--file", str(dup))
     assert bad.returncode == 3 and "duplicate" in bad.stderr
+
+
+def test_ranges_text_json_and_exit_codes(daemon):
+    r = ctl(daemon, "ranges")
+    assert r.returncode == 0, r.stderr
+    assert "a4 (stt) = -90.000: from " in r.stdout and "contact monochromator shielding" in r.stdout
+    j = json.loads(ctl(daemon, "ranges", "--json").stdout)
+    a4 = j["ranges"][3]
+    assert a4["axis"] == "a4" and a4["upper"]["bound"] == "contact" and 112.65 < a4["upper"]["deg"] < 112.75
+    assert j["versions"]["obstacles_etag"] and j["collides"] is False
+    at = json.loads(ctl(daemon, "--json", "ranges", "--at", "a4=-60").stdout)
+    assert at["pose"]["a4"] == -60
+    stuck = ctl(daemon, "ranges", "--at", "a4=125")
+    assert stuck.returncode == 1 and "collides" in stuck.stdout
+    bad = ctl(daemon, "ranges", "--at", "a6=200")
+    assert bad.returncode == 3 and "pose.a6_deg" in bad.stderr and "Traceback" not in bad.stderr

@@ -306,3 +306,31 @@ def test_retry_only_idempotent_calls(monkeypatch):
         c._call(bad, None)
     assert len(calls) == 1 and e.value.field == "goal.angles.a2_deg"  # parsed from the message prefix
     c.close()
+
+
+def test_get_axis_ranges(client):
+    """Each axis' free interval at the current pose and at a given one; bad poses name their field."""
+    r = client.get_axis_ranges()
+    assert not r.collides and len(r.ranges) == 6 and r.pose["a4"] == -90
+    a4 = r["a4"]
+    assert r["stt"] is a4 and a4.value_deg == -90
+    # a4 runs up to the contact of the monochromator shielding at 112.75 deg.
+    assert a4.upper.bound == "contact" and "monochromator shielding" in a4.upper.bodies
+    assert 112.75 - 0.1 < a4.upper.deg < 112.75
+    assert a4.allows(100) and not a4.allows(113)
+    assert r["a3"].upper.bound == "endless" and r.resolution_deg > 0
+    # The reported end is a move the guard calls safe, and a little further is not.
+    assert client.validate_move(r.pose, {"a4": a4.upper.deg}).safe
+    assert not client.validate_move(r.pose, {"a4": a4.upper.deg + 0.1}).safe
+    assert r.versions.obstacles_etag == client.get_obstacles().versions.obstacles_etag
+    # A given pose (unset axes from the current one), a touching pose, bad poses.
+    assert client.get_axis_ranges({"a4": 0})["a4"].value_deg == 0
+    stuck = client.get_axis_ranges({"a4": 125})
+    assert stuck.collides and all(x.interval == (x.value_deg, x.value_deg) for x in stuck.ranges)
+    assert stuck["a4"].upper.bound == "collision" and stuck["a4"].upper.bodies
+    with pytest.raises(tasguard.OutOfRange) as e:
+        client.get_axis_ranges({"a6": 200})
+    assert e.value.field == "pose.a6_deg"
+    with pytest.raises(tasguard.InvalidArgument) as e:
+        client.get_axis_ranges({"a9": 1})
+    assert e.value.field == "pose.a9"

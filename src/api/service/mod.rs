@@ -1,10 +1,12 @@
 //! The gRPC service: thin handlers, decode → engine → encode, by concept: `moves.rs`
 //! (validate, plan, evaluate, angles), `obstacles.rs` (obstacles and their audit trail),
+//! `ranges.rs` (each axis' free range),
 //! `read.rs` (status, events, pictures and the console's scene and map). This file holds the
 //! service's state, where heavy work runs, and the table of handlers.
 
 mod moves;
 mod obstacles;
+mod ranges;
 mod read;
 
 pub use read::status_of;
@@ -198,5 +200,12 @@ impl GuardService for Service {
         req: Request<pb::GetAuditLogRequest>,
     ) -> Result<Response<pb::GetAuditLogResponse>, Status> {
         obstacles::get_audit_log(self, req).await
+    }
+
+    async fn get_axis_ranges(
+        &self,
+        req: Request<pb::GetAxisRangesRequest>,
+    ) -> Result<Response<pb::GetAxisRangesResponse>, Status> {
+        ranges::get_axis_ranges(self, req).await
     }
 }

@@ -2,6 +2,7 @@
 from .aio import AsyncGuardClient
 from .client import AXES, EventStream, GuardClient
 from .monitor import AsyncMonitor, Monitor, MonitorAnswer
+from .ranges import AxisRange, AxisRanges, RangeEnd
 from .errors import (FailedPrecondition, GuardError, InvalidArgument, OutOfRange, PermissionDenied,
                      Unauthenticated, Unavailable, Unreachable)
 from .types import (ComputedAngles, Contact, Evaluations, Obstacle, Obstacles, ObstaclesChangedEvent, Plan,
@@ -16,5 +17,5 @@ __all__ = [
     "Unavailable", "Unreachable",
     "ComputedAngles", "Contact", "Evaluations", "Obstacle", "Obstacles", "Plan", "Status", "TargetEvaluation",
     "UpdateResult", "Verdict", "Versions", "StatusEvent", "ObstaclesChangedEvent", "RebuildStartedEvent",
-    "RebuildFinishedEvent", "RebuildFailedEvent",
+    "RebuildFinishedEvent", "RebuildFailedEvent", "AxisRange", "AxisRanges", "RangeEnd",
 ]

@@ -25,6 +25,7 @@ from .client import (SERVICE, _ClientCore, _EventCall, auth_metadata, compute_an
                      verdict_from_pb)
 from .errors import GuardError, Unavailable, Unreachable, from_rpc_error
 from .monitor import AsyncMonitor
+from .ranges import AxisRanges, ranges_from_pb, ranges_request
 from .v1 import guard_pb2 as pb
 from .v1 import health_pb2
 
@@ -165,6 +166,11 @@ class AsyncGuardClient(_ClientCore):
         start = monitor_start(command, versions, start_t_s)
         return AsyncMonitor(self._stub, self._metadata(), self.target, start=start, samples=samples,
                             answer_timeout_s=answer_timeout_s)
+
+    async def get_axis_ranges(self, pose: Optional[Mapping[str, float]] = None,
+                              timeout_s: Optional[float] = None) -> AxisRanges:
+        """As :meth:`tasguard.GuardClient.get_axis_ranges`."""
+        return ranges_from_pb(await self._call(self._stub.GetAxisRanges, ranges_request(pose), timeout_s=timeout_s))
 
     async def render_config_space(self, path_from: Optional[Mapping[str, float]] = None,
                                   path_to: Optional[Mapping[str, float]] = None, width_px: Optional[int] = None,

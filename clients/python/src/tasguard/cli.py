@@ -171,6 +171,23 @@ def cmd_check(c: GuardClient, args) -> int:
     return EXIT_OK if v.safe else EXIT_NO
 
 
+def _end_text(e) -> str:
+    why = e.bound + (" " + " – ".join(e.bodies) if e.bodies else "") + (f": {e.reason}" if e.reason else "")
+    return f"{e.deg:.3f} ({why})"
+
+
+def cmd_ranges(c: GuardClient, args) -> int:
+    r = c.get_axis_ranges(parse_pose(args.at, "--at") if args.at else None)
+    lines = [r.reason]
+    lines += [f"{x.axis} ({x.motor}) = {x.value_deg:.3f}: from {_end_text(x.lower)} to {_end_text(x.upper)}"
+              for x in r.ranges]
+    lines.append(f"obstacles version {r.versions.obstacles_version} (etag {r.versions.obstacles_etag}); "
+                 f"contact ends within {r.resolution_deg} deg")
+    _emit(args, r, "\n".join(lines))
+    undecided = any("undecided" in (x.lower.bound, x.upper.bound) for x in r.ranges)
+    return EXIT_NO if r.collides or undecided else EXIT_OK
+
+
 def cmd_plan(c: GuardClient, args) -> int:
     p = c.plan_path(parse_pose(args.from_, "--from"), parse_pose(args.to, "--to"), strategy=args.strategy,
                     export=args.export, mode=args.mode)
@@ -326,6 +343,9 @@ def build_parser() -> argparse.ArgumentParser:
     ck.add_argument("--mode", default="simultaneous", choices=list(vocab.MODES))
     ck.add_argument("--order", help="sequential axis order, e.g. a4,a2")
 
+    rg = add("ranges", help="each axis' free interval at a pose (exit 1 if the pose touches)")
+    rg.add_argument("--at", help="pose, e.g. a4=-60 (unset axes: the current pose; default: the current pose)")
+
     pl = add("plan", help="plan a verified path (exit 1 if none)")
     pl.add_argument("--from", dest="from_", required=True, help="start angles (a2=..,a4=..) or h=..,k=..,l=..,e=..")
     pl.add_argument("--to", required=True, help="goal angles or h=..,k=..,l=..,e=..")
@@ -350,7 +370,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 COMMANDS = {"status": cmd_status, "health": cmd_health, "obstacles": cmd_obstacles, "check": cmd_check,
-            "plan": cmd_plan, "watch": cmd_watch, "render": cmd_render, "monitor": cmd_monitor}
+            "plan": cmd_plan, "ranges": cmd_ranges, "watch": cmd_watch, "render": cmd_render, "monitor": cmd_monitor}
 
 
 def main(argv: Optional[List[str]] = None) -> int:

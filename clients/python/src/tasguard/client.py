@@ -11,6 +11,7 @@ import grpc
 from . import types as t
 from . import vocab
 from .monitor import Monitor
+from .ranges import AxisRanges, ranges_from_pb, ranges_request
 from .errors import GuardError, InvalidArgument, Unavailable, Unreachable, from_rpc_error
 from .v1 import guard_pb2 as pb
 from .v1 import guard_pb2_grpc as pb_grpc
@@ -587,6 +588,12 @@ class GuardClient(_ClientCore):
         start = monitor_start(command, versions, start_t_s)
         return Monitor(self._stub, self._metadata(), self.target, start=start, samples=samples,
                        answer_timeout_s=answer_timeout_s)
+
+    def get_axis_ranges(self, pose: Optional[Mapping[str, float]] = None,
+                        timeout_s: Optional[float] = None) -> AxisRanges:
+        """Each axis' free interval at ``pose`` (default: the instrument's current pose; unset axes
+        from it): how far it may travel alone, the others held, without a contact or a limit."""
+        return ranges_from_pb(self._call(self._stub.GetAxisRanges, ranges_request(pose), timeout_s=timeout_s))
 
     def render_config_space(self, path_from: Optional[Mapping[str, float]] = None,
                             path_to: Optional[Mapping[str, float]] = None, width_px: Optional[int] = None,

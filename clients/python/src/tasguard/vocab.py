@@ -34,10 +34,11 @@ def numbers(enum: Any) -> Dict[str, int]:
 OUTCOMES = labels(pb.Outcome)
 PLAN_OUTCOMES = labels(pb.PlanOutcome)
 REBUILD_STATES = labels(pb.RebuildState)
+RANGE_BOUNDS = labels(pb.RangeBound)
 STOP_CAUSES = {**labels(pb.StopCause), pb.STOP_CAUSE_UNSPECIFIED: ""}  # "" goes with CONTINUE
 MODES = numbers(pb.MotionMode)
 STRATEGIES = numbers(pb.Strategy)
 EXPORT_FORMATS = numbers(pb.ExportFormat)
 
-__all__ = ["prefix", "labels", "numbers", "OUTCOMES", "PLAN_OUTCOMES", "REBUILD_STATES", "STOP_CAUSES", "MODES",
+__all__ = ["prefix", "labels", "numbers", "OUTCOMES", "PLAN_OUTCOMES", "REBUILD_STATES", "RANGE_BOUNDS", "STOP_CAUSES", "MODES",
            "STRATEGIES", "EXPORT_FORMATS"]
