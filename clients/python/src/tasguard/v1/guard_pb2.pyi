@@ -68,6 +68,15 @@ class StopCause(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     STOP_CAUSE_SILENCE: _ClassVar[StopCause]
     STOP_CAUSE_COMMAND_UNSAFE: _ClassVar[StopCause]
     STOP_CAUSE_UNKNOWN_MOTION: _ClassVar[StopCause]
+
+class RangeBound(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
+    __slots__ = ()
+    RANGE_BOUND_UNSPECIFIED: _ClassVar[RangeBound]
+    RANGE_BOUND_LIMIT: _ClassVar[RangeBound]
+    RANGE_BOUND_CONTACT: _ClassVar[RangeBound]
+    RANGE_BOUND_ENDLESS: _ClassVar[RangeBound]
+    RANGE_BOUND_COLLISION: _ClassVar[RangeBound]
+    RANGE_BOUND_UNDECIDED: _ClassVar[RangeBound]
 MOTION_MODE_UNSPECIFIED: MotionMode
 MOTION_MODE_SIMULTANEOUS: MotionMode
 MOTION_MODE_SEQUENTIAL: MotionMode
@@ -106,6 +115,12 @@ STOP_CAUSE_OFF_TRAJECTORY: StopCause
 STOP_CAUSE_SILENCE: StopCause
 STOP_CAUSE_COMMAND_UNSAFE: StopCause
 STOP_CAUSE_UNKNOWN_MOTION: StopCause
+RANGE_BOUND_UNSPECIFIED: RangeBound
+RANGE_BOUND_LIMIT: RangeBound
+RANGE_BOUND_CONTACT: RangeBound
+RANGE_BOUND_ENDLESS: RangeBound
+RANGE_BOUND_COLLISION: RangeBound
+RANGE_BOUND_UNDECIDED: RangeBound
 
 class Angles(_message.Message):
     __slots__ = ("a1_deg", "a2_deg", "a3_deg", "a4_deg", "a5_deg", "a6_deg")
@@ -844,3 +859,53 @@ class GetAuditLogResponse(_message.Message):
     entries: _containers.RepeatedCompositeFieldContainer[AuditEntry]
     total: int
     def __init__(self, entries: _Optional[_Iterable[_Union[AuditEntry, _Mapping]]] = ..., total: _Optional[int] = ...) -> None: ...
+
+class GetAxisRangesRequest(_message.Message):
+    __slots__ = ("pose",)
+    POSE_FIELD_NUMBER: _ClassVar[int]
+    pose: Angles
+    def __init__(self, pose: _Optional[_Union[Angles, _Mapping]] = ...) -> None: ...
+
+class RangeEnd(_message.Message):
+    __slots__ = ("deg", "bound", "bodies", "reason")
+    DEG_FIELD_NUMBER: _ClassVar[int]
+    BOUND_FIELD_NUMBER: _ClassVar[int]
+    BODIES_FIELD_NUMBER: _ClassVar[int]
+    REASON_FIELD_NUMBER: _ClassVar[int]
+    deg: float
+    bound: RangeBound
+    bodies: _containers.RepeatedScalarFieldContainer[str]
+    reason: str
+    def __init__(self, deg: _Optional[float] = ..., bound: _Optional[_Union[RangeBound, str]] = ..., bodies: _Optional[_Iterable[str]] = ..., reason: _Optional[str] = ...) -> None: ...
+
+class AxisRange(_message.Message):
+    __slots__ = ("axis", "motor", "value_deg", "lower", "upper")
+    AXIS_FIELD_NUMBER: _ClassVar[int]
+    MOTOR_FIELD_NUMBER: _ClassVar[int]
+    VALUE_DEG_FIELD_NUMBER: _ClassVar[int]
+    LOWER_FIELD_NUMBER: _ClassVar[int]
+    UPPER_FIELD_NUMBER: _ClassVar[int]
+    axis: str
+    motor: str
+    value_deg: float
+    lower: RangeEnd
+    upper: RangeEnd
+    def __init__(self, axis: _Optional[str] = ..., motor: _Optional[str] = ..., value_deg: _Optional[float] = ..., lower: _Optional[_Union[RangeEnd, _Mapping]] = ..., upper: _Optional[_Union[RangeEnd, _Mapping]] = ...) -> None: ...
+
+class GetAxisRangesResponse(_message.Message):
+    __slots__ = ("pose", "ranges", "resolution_deg", "tolerance_m", "collides", "reason", "versions")
+    POSE_FIELD_NUMBER: _ClassVar[int]
+    RANGES_FIELD_NUMBER: _ClassVar[int]
+    RESOLUTION_DEG_FIELD_NUMBER: _ClassVar[int]
+    TOLERANCE_M_FIELD_NUMBER: _ClassVar[int]
+    COLLIDES_FIELD_NUMBER: _ClassVar[int]
+    REASON_FIELD_NUMBER: _ClassVar[int]
+    VERSIONS_FIELD_NUMBER: _ClassVar[int]
+    pose: Angles
+    ranges: _containers.RepeatedCompositeFieldContainer[AxisRange]
+    resolution_deg: float
+    tolerance_m: float
+    collides: bool
+    reason: str
+    versions: Versions
+    def __init__(self, pose: _Optional[_Union[Angles, _Mapping]] = ..., ranges: _Optional[_Iterable[_Union[AxisRange, _Mapping]]] = ..., resolution_deg: _Optional[float] = ..., tolerance_m: _Optional[float] = ..., collides: _Optional[bool] = ..., reason: _Optional[str] = ..., versions: _Optional[_Union[Versions, _Mapping]] = ...) -> None: ...

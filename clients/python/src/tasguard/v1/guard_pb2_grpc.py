@@ -105,6 +105,11 @@ class GuardServiceStub:
                 request_serializer=tasguard_dot_v1_dot_guard__pb2.GetAuditLogRequest.SerializeToString,
                 response_deserializer=tasguard_dot_v1_dot_guard__pb2.GetAuditLogResponse.FromString,
                 _registered_method=True)
+        self.GetAxisRanges = channel.unary_unary(
+                '/tasguard.v1.GuardService/GetAxisRanges',
+                request_serializer=tasguard_dot_v1_dot_guard__pb2.GetAxisRangesRequest.SerializeToString,
+                response_deserializer=tasguard_dot_v1_dot_guard__pb2.GetAxisRangesResponse.FromString,
+                _registered_method=True)
 
 
 class GuardServiceServicer:
@@ -213,6 +218,15 @@ class GuardServiceServicer:
         context.set_details('Method not implemented!')
         raise NotImplementedError('Method not implemented!')
 
+    def GetAxisRanges(self, request, context):
+        """For a pose (default: the current pose), the largest interval around each axis' value that
+        it can travel alone, the other axes held, without a contact or a limit, by the exact sweep
+        check (conservative: every end is a move ValidateMove calls safe). Dynamic soft limits.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
 
 def add_GuardServiceServicer_to_server(servicer, server):
     rpc_method_handlers = {
@@ -285,6 +299,11 @@ def add_GuardServiceServicer_to_server(servicer, server):
                     servicer.GetAuditLog,
                     request_deserializer=tasguard_dot_v1_dot_guard__pb2.GetAuditLogRequest.FromString,
                     response_serializer=tasguard_dot_v1_dot_guard__pb2.GetAuditLogResponse.SerializeToString,
+            ),
+            'GetAxisRanges': grpc.unary_unary_rpc_method_handler(
+                    servicer.GetAxisRanges,
+                    request_deserializer=tasguard_dot_v1_dot_guard__pb2.GetAxisRangesRequest.FromString,
+                    response_serializer=tasguard_dot_v1_dot_guard__pb2.GetAxisRangesResponse.SerializeToString,
             ),
     }
     generic_handler = grpc.method_handlers_generic_handler(
@@ -666,6 +685,33 @@ class GuardService:
             '/tasguard.v1.GuardService/GetAuditLog',
             tasguard_dot_v1_dot_guard__pb2.GetAuditLogRequest.SerializeToString,
             tasguard_dot_v1_dot_guard__pb2.GetAuditLogResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def GetAxisRanges(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/tasguard.v1.GuardService/GetAxisRanges',
+            tasguard_dot_v1_dot_guard__pb2.GetAxisRangesRequest.SerializeToString,
+            tasguard_dot_v1_dot_guard__pb2.GetAxisRangesResponse.FromString,
             options,
             channel_credentials,
             insecure,
