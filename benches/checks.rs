@@ -3,7 +3,7 @@ use std::hint::black_box;
 use std::sync::Arc;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use tasguard::collision::{check_motion, DriveCommand, Scratch, StateChecker};
+use tasguard::collision::{axis_ranges, check_motion, Budget, DriveCommand, Scratch, StateChecker};
 use tasguard::instrument_file::load_instrument;
 use tasguard::model::{Axis, PartialPose, Pose};
 
@@ -61,5 +61,15 @@ fn sweep_check(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, pose_check, sweep_check);
+/// GetAxisRanges' work: the free interval of all six axes at the default pose (twelve sweeps,
+/// the contact ends narrowed to 0.01 deg and re-checked).
+fn axis_ranges_default(c: &mut Criterion) {
+    let checker = checker();
+    let q = checker.instrument().current;
+    c.bench_function("axis_ranges/default_pose_six_axes", |b| {
+        b.iter(|| black_box(axis_ranges(&checker, black_box(&q), &Budget::default())))
+    });
+}
+
+criterion_group!(benches, pose_check, sweep_check, axis_ranges_default);
 criterion_main!(benches);

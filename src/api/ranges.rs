@@ -38,11 +38,7 @@ fn end(e: &RangeEnd) -> pb::RangeEnd {
     }
 }
 
-pub fn response(
-    inst: &Instrument,
-    r: &AxisRanges,
-    ver: &Versions,
-) -> pb::GetAxisRangesResponse {
+pub fn response(inst: &Instrument, r: &AxisRanges, ver: &Versions) -> pb::GetAxisRangesResponse {
     pb::GetAxisRangesResponse {
         pose: Some(angles(&r.pose)),
         ranges: r

@@ -93,7 +93,10 @@ impl Motion for Sweep {
     }
     fn travel_rad(&self, t1: f64, t2: f64) -> [f64; 6] {
         let mut w = [0.0; 6];
-        let (a, b) = (t1.clamp(0.0, self.length_deg), t2.clamp(0.0, self.length_deg));
+        let (a, b) = (
+            t1.clamp(0.0, self.length_deg),
+            t2.clamp(0.0, self.length_deg),
+        );
         w[self.axis] = (b - a).abs().to_radians();
         w
     }
@@ -113,7 +116,10 @@ fn room(checker: &StateChecker, q: &Pose, a: Axis, dir: f64) -> (f64, EndBound) 
 }
 
 fn contact_bodies(v: &Verdict) -> Vec<String> {
-    v.contact.as_ref().map(|c| c.bodies.clone()).unwrap_or_default()
+    v.contact
+        .as_ref()
+        .map(|c| c.bodies.clone())
+        .unwrap_or_default()
 }
 
 /// The far end of the free travel of `a` from `q` in direction `dir` (+1 or -1).
@@ -198,7 +204,14 @@ fn verified(
     budget: &Budget,
 ) -> RangeEnd {
     for _ in 0..MAX_BACK_OFF {
-        let w = check_path_within(checker, &Sweep { length_deg: lo, ..*whole }, budget);
+        let w = check_path_within(
+            checker,
+            &Sweep {
+                length_deg: lo,
+                ..*whole
+            },
+            budget,
+        );
         match w.outcome {
             Outcome::Safe => {
                 return RangeEnd {
@@ -329,8 +342,15 @@ mod tests {
         let EndBound::Contact { bodies } = &a4.upper.bound else {
             panic!("{:?}", a4.upper)
         };
-        assert!(bodies.iter().any(|b| b == "monochromator shielding"), "{bodies:?}");
-        assert!(a4.upper.deg < 112.75 && a4.upper.deg > 112.75 - 0.1, "{}", a4.upper.deg);
+        assert!(
+            bodies.iter().any(|b| b == "monochromator shielding"),
+            "{bodies:?}"
+        );
+        assert!(
+            a4.upper.deg < 112.75 && a4.upper.deg > 112.75 - 0.1,
+            "{}",
+            a4.upper.deg
+        );
         // The sample rotation is endless and free all round.
         let a3 = &r[Axis::A3.index()];
         assert_eq!(a3.upper.bound, EndBound::Endless);
@@ -358,9 +378,14 @@ mod tests {
         let q = c.instrument().current;
         let r = axis_ranges(&c, &q, &Budget::new(3, 3)).ranges;
         let free = axis_ranges(&c, &q, &Budget::default()).ranges;
-        assert!(r.iter().any(|x| matches!(x.upper.bound, EndBound::Undecided { .. })));
+        assert!(r
+            .iter()
+            .any(|x| matches!(x.upper.bound, EndBound::Undecided { .. })));
         for (x, f) in r.iter().zip(&free) {
-            assert!(x.upper.deg <= f.upper.deg && x.lower.deg >= f.lower.deg, "{x:?}");
+            assert!(
+                x.upper.deg <= f.upper.deg && x.lower.deg >= f.lower.deg,
+                "{x:?}"
+            );
         }
     }
 }

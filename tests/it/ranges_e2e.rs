@@ -55,7 +55,10 @@ async fn ranges_of_every_axis_bounded_by_contacts_and_limits() {
     assert_eq!(bound(up), pb::RangeBound::Contact, "{up:?}");
     assert!(up.bodies.contains(&"monochromator shielding".to_string()));
     assert!(up.deg < 112.75 && up.deg > 112.75 - 0.1, "{}", up.deg);
-    assert_eq!(r.resolution_deg, tasguard::collision::ranges::RESOLUTION_DEG);
+    assert_eq!(
+        r.resolution_deg,
+        tasguard::collision::ranges::RESOLUTION_DEG
+    );
     let a3 = &r.ranges[2];
     assert_eq!(bound(a3.upper.as_ref().unwrap()), pb::RangeBound::Endless);
     let v1 = r.versions.unwrap();
@@ -98,7 +101,10 @@ async fn ranges_of_every_axis_bounded_by_contacts_and_limits() {
         })))
         .await
         .unwrap_err();
-    assert_eq!((e.code(), field(&e).as_str()), (Code::OutOfRange, "pose.a6_deg"));
+    assert_eq!(
+        (e.code(), field(&e).as_str()),
+        (Code::OutOfRange, "pose.a6_deg")
+    );
     let e = c
         .get_axis_ranges(get(Some(pb::Angles {
             a4_deg: Some(f64::NAN),
@@ -147,7 +153,10 @@ fn the_ranges_command_prints_text_and_json() {
     let (code, j, _) = run(&["ranges", "--json"]);
     assert_eq!(code, 0);
     let a4 = &j["ranges"][3];
-    assert_eq!((a4["axis"].as_str(), a4["motor"].as_str()), (Some("a4"), Some("stt")));
+    assert_eq!(
+        (a4["axis"].as_str(), a4["motor"].as_str()),
+        (Some("a4"), Some("stt"))
+    );
     assert_eq!(a4["upper"]["bound"], "contact");
     let up = a4["upper"]["deg"].as_f64().unwrap();
     assert!(up < 112.75 && up > 112.65, "{up}");

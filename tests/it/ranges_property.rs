@@ -103,7 +103,11 @@ fn check_case(inst: Instrument, q: Pose, contacts: &mut usize) -> Result<bool, T
                     );
                 }
                 (EndBound::Contact { .. }, None) => {
-                    prop_assert!(false, "{a} {dir}: contact at {} reported, the move to the limit is safe", end.deg)
+                    prop_assert!(
+                        false,
+                        "{a} {dir}: contact at {} reported, the move to the limit is safe",
+                        end.deg
+                    )
                 }
                 (b, _) => prop_assert!(false, "{a}: unexpected bound {b:?}"),
             }
@@ -145,7 +149,10 @@ fn ranges_agree_with_an_independent_bisection() {
         checked.get(),
         contacts.get()
     );
-    assert!(contacts.get() >= checked.get(), "too few contact ends to test");
+    assert!(
+        contacts.get() >= checked.get(),
+        "too few contact ends to test"
+    );
     assert!(
         checked.get() * 2 >= cases as usize,
         "only {} of {cases} cases had a clear pose",

@@ -4,8 +4,8 @@ use tonic::{Request, Response, Status};
 
 use super::{deadline_of, Service, INLINE_STEPS};
 use crate::api::convert::{self, partial};
-use crate::api::ranges::response;
 use crate::api::pb;
+use crate::api::ranges::response;
 use crate::collision::Budget;
 use crate::model::FieldPath;
 
