@@ -172,13 +172,21 @@ class Checks:
             found = self.locate(adev)
             if found is None:
                 return True, ""  # not (any more) one of ours
-            if found[0] in self._rezeroed:
-                return False, self._rezeroed[found[0]]
+            axis, level = found
+            if axis in self._rezeroed:
+                return False, self._rezeroed[axis]
+            grant = self._grants.get(axis)
+            if level > 0 and grant is not None and not grant.stopped and \
+                    abs(grant.target - self.to_physical(axis, level, float(adevtarget))) <= SAME_DEG:
+                return True, ""  # the Axis above it was granted this target
             frame, goals = self._goals([(adev, adevtarget, False)])
             start, moving = self._pose()
-            if self._covered(frame, goals, found[0], start, moving):
+            if self._covered(frame, goals, axis, start, moving):
                 return True, ""  # the start this asks about is part of an approved command
-            return self._ask(start, goals, moving, begun, frame)
+            decision = self._ask(start, goals, moving, begun, frame)
+            if decision[0] and frame is not None:  # a command that is starting (not a bare isAllowed)
+                self._lift(goals)
+            return decision
         except Exception as err:  # fail closed, whatever went wrong
             return False, f"collision guard refuses {adev} -> {adevtarget!r}: {type(err).__name__}: {err}"
 
@@ -235,12 +243,14 @@ class Checks:
         start, moving = self._pose()
         approval = self._covered(frame, goals, axis, start, moving)
         if approval is not None:
+            self._lift(goals)
             approval.started.add(axis)
             self._grant(axis, goals[axis][1], approval)
             return True, "", axis
         ok, why = self._ask(start, goals, moving, begun, frame)
         if not ok:
             return False, why, None
+        self._lift(goals)
         approval = Approval(frame, {a: t for a, (_, t, _) in goals.items()}, start,
                             {a: t for a, t in moving.items() if a not in goals})
         approval.started.add(axis)
@@ -250,6 +260,13 @@ class Checks:
         target_all.update(approval.goals)
         approval.watch = (start, target_all)
         return True, "", axis
+
+    def _lift(self, goals) -> None:
+        """An approved command is not blocked by the dynamic limits: the user's limits back on its
+        axes (see :mod:`tasguard.nicos.limits`)."""
+        limits = getattr(self, "_limits", None)
+        if limits is not None:
+            limits.release(list(goals))
 
     def _stale(self, dev: Any) -> str:
         """Why ``dev`` may not start when it has the name of one of the axes' devices but is another

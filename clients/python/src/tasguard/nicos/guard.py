@@ -37,6 +37,7 @@ from . import config as cfg
 from . import gate
 from .check import Checks
 from .commands import UNSUPPORTED
+from .limits import DynamicLimits
 from .watcher import MotionWatcher
 
 #: The motion mode NICOS drives: ``maw``/``move``/scans start all axes of a command together.
@@ -66,6 +67,9 @@ class TasGuard(Checks, IsController, Moveable):
                              "message names the daemon's)", type=str, default=""),
         "speedtolerance": Param("largest relative difference of a NICOS speed from the daemon's",
                                 type=floatrange(0, 10), default=0.05),
+        "dynamiclimits": Param("while the instrument is at rest, narrow each guarded motor's user limits to its "
+                               "free range (GetAxisRanges; the user's limits restored for approved moves and on "
+                               "shutdown, never widened)", type=bool, default=True, settable=True),
         "watchmoves": Param("watch every approved move with the daemon's live motion monitor and stop its axes "
                             "on STOP, on a broken stream or on a late answer", type=bool, default=True),
         "watchrate": Param("samples per second streamed to the monitor while the axes move (the daemon stops "
@@ -95,6 +99,7 @@ class TasGuard(Checks, IsController, Moveable):
     _config_error = ""
     _lost_alias = False
     _creation_failed: List[Any] = []
+    _limits: Optional[DynamicLimits] = None
 
     # --- creation ---------------------------------------------------------------------------
     def init(self):
@@ -182,6 +187,8 @@ class TasGuard(Checks, IsController, Moveable):
             self.log.error(problem)
         elif mode != SIMULATION:
             self._config_problem()
+        if mode != SIMULATION:
+            self._limits = DynamicLimits(self)
 
     def _client(self) -> GuardClient:
         token = None
@@ -193,6 +200,8 @@ class TasGuard(Checks, IsController, Moveable):
         return GuardClient(self.address, token=token, tls=self.cafile, timeout_s=self.rpctimeout, retries=0)
 
     def doShutdown(self):
+        if self._limits is not None:  # the user's limits back, on the way out
+            self._limits.close()
         for chain in self._chains.values():  # NICOS forgets the guard only in the devices it attaches
             for dev in chain:
                 dev._controllers.discard(self._name)
@@ -330,6 +339,10 @@ class TasGuard(Checks, IsController, Moveable):
     def link_rtt(self) -> float:
         """Median of the last checks' round trips (s), 0 before the first."""
         return statistics.median(self._rtts) if self._rtts else 0.0
+
+    def doWriteDynamiclimits(self, value):
+        if not value and self._limits is not None:
+            self._limits.restore_all()
 
     # --- re-zeroing -----------------------------------------------------------------------------
     def set_position(self, dev: Any, orig: Any, pos: Any) -> Any:
