@@ -94,7 +94,10 @@ class DynamicLimits:
     # --- narrowing --------------------------------------------------------------------------
     def _at_rest(self) -> bool:
         g = self.guard
-        if g._grants or time.monotonic() - self.last_approval < HOLD_S:
+        if time.monotonic() - self.last_approval < HOLD_S:
+            return False
+        g._pose()  # ends the grants of axes at rest at their targets
+        if g._grants:
             return False
         return not any(d.status()[0] == status.BUSY for c in g._chains.values() for d in c)
 
