@@ -46,6 +46,11 @@ devices = dict(
         # senses are compared with the daemon's at start-up; any mismatch refuses every move.
         instrument = 'generic-tas',
         fingerprint = '',
+        # while the instrument is at rest, narrow each motor's user limits to the range it may
+        # travel alone without a contact (the daemon's GetAxisRanges), so that a start that does
+        # not ask the guard is refused by the motor itself; the user's limits come back for
+        # approved moves and on shutdown, and are never widened
+        dynamiclimits = True,
         # while an approved move runs, stream the axes' positions to the daemon's live motion
         # monitor and stop them on its STOP, on a broken stream or on an answer later than
         # watchtimeout (s) or 3 measured round trips of the link; watchrate (Hz) must stay above 4
