@@ -75,7 +75,10 @@ def test_the_users_limits_are_never_widened_and_come_back(axes):
 
 
 def test_dynamic_limits_off(daemon, tmp_path):
-    setups = h.axis_setup(str(tmp_path), daemon.target, watch=False, guard_params=" dynamiclimits = False,")
+    setups = h.axis_setup(str(tmp_path), daemon.target, watch=False)
+    text = open(f"{setups}/tasguard.py").read()
+    assert "dynamiclimits = True," in text
+    h.write_setup(setups, "tasguard", text.replace("dynamiclimits = True,", "dynamiclimits = False,"))
     h.load(setups, "axes")
     try:
         time.sleep(1.0)
