@@ -120,6 +120,9 @@ def test_evaluate_targets(client):
     assert not ev[2].reachable and ev[2].reason
     assert ev[2].target_angles and "a4" in ev[2].target_angles
     assert ev.versions.obstacles_etag
+    # The clearance of what is costed: the direct move's, as ValidateMove measures it.
+    direct = client.validate_move(START, {"a4": -60})
+    assert ev[0].min_clearance_m == pytest.approx(direct.min_clearance_m) and direct.min_clearance_m > 0
     no_plan = client.evaluate_targets(START, [{"a4": -60}], plan_paths=False)
     assert no_plan[0].safe_directly
 

@@ -313,6 +313,7 @@ def evaluations_from_pb(r: pb.EvaluateTargetsResponse) -> t.Evaluations:
             reachable=e.reachable, safe_directly=e.safe_directly, direct_travel_time_s=e.direct_travel_time_s,
             path_travel_time_s=e.path_travel_time_s, path_length_deg=e.path_length_deg, reason=e.reason,
             target_angles=angles_dict(e.target_angles) if e.HasField("target_angles") else None,
+            min_clearance_m=e.min_clearance_m,
         )
         for e in r.evaluations
     )

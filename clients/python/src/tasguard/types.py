@@ -71,6 +71,9 @@ class TargetEvaluation:
     path_length_deg: float
     reason: str
     target_angles: Optional[AnglesDict]
+    #: smallest padded body distance the sweep check measured along the way costed, metres
+    #: (0 where the target is not reachable)
+    min_clearance_m: float = 0.0
 
 
 @dataclass(frozen=True)
