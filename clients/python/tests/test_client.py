@@ -337,3 +337,19 @@ def test_get_axis_ranges(client):
     with pytest.raises(tasguard.InvalidArgument) as e:
         client.get_axis_ranges({"a9": 1})
     assert e.value.field == "pose.a9"
+
+
+def test_mesh_and_hull_obstacles_are_read():
+    """An instrument file may hold mesh and hull obstacles: listing them must not fail."""
+    from tasguard.client import obstacle_from_pb
+    from tasguard.v1 import guard_pb2 as pb
+
+    hull = pb.Obstacle(name="rock", hull=pb.Hull(points_m=[0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1]))
+    o = obstacle_from_pb(hull)
+    assert o.shape == "hull" and o.params["points_m"] == [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]
+    mesh = pb.Obstacle(name="tet", mesh=pb.Mesh(vertices_m=[0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1],
+                                                triangles=[0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3],
+                                                offset=pb.Vec3(x_m=1, y_m=2, z_m=0), yaw_deg=30))
+    m = obstacle_from_pb(mesh)
+    assert m.shape == "mesh" and len(m.params["vertices_m"]) == 4 and m.params["triangles"][1] == [0, 1, 3]
+    assert m.params["offset_m"] == [1, 2, 0] and m.params["yaw_deg"] == 30

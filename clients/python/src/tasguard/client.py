@@ -175,10 +175,20 @@ def obstacle_pb(d: Union[Mapping[str, Any], t.Obstacle, pb.Obstacle], where: str
     return msg
 
 
+def _groups(flat: Any, n: int) -> List[List[Any]]:
+    return [list(flat[k:k + n]) for k in range(0, len(flat), n)]
+
+
 def obstacle_from_pb(msg: pb.Obstacle) -> t.Obstacle:
     shape = msg.WhichOneof("shape") or ""
     params: Dict[str, Any] = {}
-    if shape:
+    if shape == "hull":
+        params["points_m"] = _groups(msg.hull.points_m, 3)
+    elif shape == "mesh":
+        m = msg.mesh
+        params = {"vertices_m": _groups(m.vertices_m, 3), "triangles": _groups(m.triangles, 3),
+                  "offset_m": [m.offset.x_m, m.offset.y_m, m.offset.z_m], "yaw_deg": m.yaw_deg}
+    elif shape:
         sub = getattr(msg, shape)
         for key in _VEC_KEYS[shape]:
             v = getattr(sub, key)
