@@ -9,11 +9,10 @@
 #     -e TASGUARD_TOKEN_FILE=/run/secrets/tasguard-token tasguard:0.1.0
 
 # ---- build: the same command as the CI release build -----------------------------------
-# The release profile keeps line tables (debug = 1) for profiling and readable backtraces:
-# the binary is ~132 MB, nearly all of it DWARF. The image gets it without the DWARF (the
-# symbol table stays, so perf and panics still name functions): ~22 MB. The DWARF is kept in
-# this stage as /debug/tasguard.debug (linked by .gnu_debuglink); to profile or symbolise a
-# core dump, take it out with `docker build --target builder` and `docker cp`.
+# The release profile has no DWARF (Cargo.toml; the symbol table stays, so perf and panics
+# still name functions). The objcopy steps are kept so that a build with line tables
+# (`--profile profiling`, or a release profile changed locally) still ships lean: the DWARF
+# then stays in this stage as /debug/tasguard.debug (linked by .gnu_debuglink).
 FROM rust:1-slim-bookworm AS builder
 WORKDIR /src
 # Only what the build reads (deploy/Dockerfile.dockerignore keeps target/, .venv/ and .git/
