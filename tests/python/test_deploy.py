@@ -656,8 +656,10 @@ def test_the_image_the_dockerfile_describes_runs_its_entrypoint():
     assert said[2].startswith("tasguard listening on 127.0.0.1:"), said
     assert said[3] == "serve exited 0 on SIGTERM", said
     layers = {l["layer"]: l for l in report["layers"]}
-    # The image carries the binary without its DWARF: a fraction of the release binary.
-    assert layers["bin"]["tar_bytes"] < report["binary_bytes"] / 3, report
+    # The release binary carries no DWARF (Cargo.toml's release profile), and the image's
+    # layer holds it as it is (objcopy --strip-debug has nothing left to take): both lean.
+    assert report["binary_bytes"] < 40e6, report
+    assert layers["bin"]["tar_bytes"] < 40e6, report
     assert report["image_gzip_bytes"] < 40e6, report
 
 
