@@ -9,45 +9,18 @@
 use std::net::SocketAddr;
 use std::time::{Duration, Instant};
 
-use tasguard::api::auth::Auth;
 use tasguard::api::pb::{self, guard_service_client::GuardServiceClient};
 use tasguard::server::conns;
 use tokio::net::{TcpSocket, TcpStream};
 
-struct Daemon {
-    addr: SocketAddr,
-    _dir: tempfile::TempDir,
-    _stop: tokio::sync::oneshot::Sender<()>,
-}
+use crate::door::Daemon;
 
 async fn start(limits: conns::Limits) -> Daemon {
-    let dir = tempfile::tempdir().unwrap();
-    let guard = crate::common::small_default_guard(dir.path());
-    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let addr = listener.local_addr().unwrap();
-    let (tx, rx) = tokio::sync::oneshot::channel::<()>();
-    let opts = tasguard::server::RunOptions {
+    crate::door::start_with(tasguard::server::RunOptions {
         limits: Some(limits),
         ..Default::default()
-    };
-    tokio::spawn(tasguard::server::serve_with(
-        listener,
-        guard.clone(),
-        Auth::new(None),
-        opts,
-        async {
-            let _ = rx.await;
-        },
-    ));
-    tokio::task::spawn_blocking(move || guard.wait_for_map(0, Duration::from_secs(60)))
-        .await
-        .unwrap()
-        .expect("first map");
-    Daemon {
-        addr,
-        _dir: dir,
-        _stop: tx,
-    }
+    })
+    .await
 }
 
 /// Lets this process hold a few thousand sockets (both ends of the crowd).

@@ -20,15 +20,21 @@ pub struct Daemon {
 
 /// A token-less daemon on the default instrument (coarse map), with `allowed_hosts`.
 pub async fn start(allowed_hosts: &[&str]) -> Daemon {
+    start_with(tasguard::server::RunOptions {
+        allowed_hosts: allowed_hosts.iter().map(|s| s.to_string()).collect(),
+        ..Default::default()
+    })
+    .await
+}
+
+/// A token-less daemon on the default instrument (coarse map) with `opts`, serving once its
+/// first map is built.
+pub async fn start_with(opts: tasguard::server::RunOptions) -> Daemon {
     let dir = tempfile::tempdir().unwrap();
     let guard = crate::common::small_default_guard(dir.path());
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();
     let (tx, rx) = tokio::sync::oneshot::channel::<()>();
-    let opts = tasguard::server::RunOptions {
-        allowed_hosts: allowed_hosts.iter().map(|s| s.to_string()).collect(),
-        ..Default::default()
-    };
     tokio::spawn(tasguard::server::serve_with(
         listener,
         guard.clone(),
